@@ -1,0 +1,100 @@
+#pragma once
+// Inertia-compensation strategies (theory note, "The strategies").
+//
+// Every strategy is a feedforward F on the unbalanced torque and a feedback K on the measured
+// acceleration:
+//
+//   u_k = F(Delta T)_k - K(a)_k,   a_k = (omega_k - omega_{k-1}) / T
+//
+//   strategy      F      K                closed loop a/Delta T (plant G_a = P/J_s)
+//   none          1      0                P/J_s
+//   conventional  1      (J_t - J_s)      (P/J_s) / (1 + (M-1) P)            eq. 4
+//   corrector     1      (J_t - J_s) D    (P/J_s) (1 - c P)                  ref. [10], eq. 6
+//   suppressor    D      (J_t - J_s) D    P/J_t                              eq. 8-10
+//
+//   D(z) = J_s z^n / (J_t z^n - (J_t - J_s)((1 - lambda0) z + lambda0)) = (1/M) / (1 - c P(z))
+//
+// with n = k0 + 2 and c = 1 - 1/M. F and K are designed once as TransferFunctions and run as
+// fixed-capacity IirFilters.
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "wtsim/dsp/iir_filter.hpp"
+#include "wtsim/dsp/transfer_function.hpp"
+#include "wtsim/model/design.hpp"
+
+namespace wtsim::control {
+
+enum class StrategyKind { kNone, kConventional, kCorrector, kSuppressor };
+
+inline constexpr StrategyKind kAllStrategies[] = {StrategyKind::kNone, StrategyKind::kConventional,
+                                                  StrategyKind::kCorrector,
+                                                  StrategyKind::kSuppressor};
+
+std::string_view to_string(StrategyKind kind);
+// "none", "conventional", "corrector", "suppressor"; nullopt otherwise.
+std::optional<StrategyKind> parse_strategy(std::string_view name);
+
+// D(z) of eq. 6 (any lambda0) and, in its consistent form, eq. 10.
+dsp::TransferFunction deviation_filter(const model::CompensationDesign& d);
+
+class Strategy {
+ public:
+  // Validates d (throws model::ParameterError) and builds F and K.
+  Strategy(StrategyKind kind, const model::CompensationDesign& d);
+  // The same compensation loop with explicit F and K (used to study variants, e.g. the
+  // paper's printed eq. 10).
+  Strategy(StrategyKind kind, const model::CompensationDesign& d, dsp::TransferFunction f,
+           dsp::TransferFunction k);
+
+  // Real-time safe. One control cycle: the unbalanced torque Delta T_k and the measured speed
+  // omega_k in, the net torque command u_k out.
+  double step(double delta_torque_nm, double speed_radps) noexcept {
+    const double a = primed_ ? (speed_radps - last_speed_) * inv_period_ : 0.0;
+    last_speed_ = speed_radps;
+    primed_ = true;
+    acceleration_ = a;
+    return f_.step(delta_torque_nm) - k_.step(a);
+  }
+
+  // Real-time safe. The steady state of a constant Delta T at rest: F outputs F(1) Delta T,
+  // K sees zero acceleration, and the next step measures acceleration from speed_radps.
+  void reset(double delta_torque_nm, double speed_radps) noexcept;
+
+  // The acceleration measured by the last step.
+  double acceleration() const noexcept { return acceleration_; }
+
+  StrategyKind kind() const { return kind_; }
+  const model::CompensationDesign& design() const { return design_; }
+  const dsp::TransferFunction& feedforward() const { return f_tf_; }
+  const dsp::TransferFunction& feedback() const { return k_tf_; }
+  // a/Delta T of the bench under this strategy, composed with the transfer-function algebra
+  // from G_a, F and K (unreduced: the poles include those of F).
+  dsp::TransferFunction closed_loop() const;
+
+  struct Pair {
+    dsp::TransferFunction f;
+    dsp::TransferFunction k;
+  };
+
+ private:
+  Strategy(StrategyKind kind, const model::CompensationDesign& d, Pair&& fk);
+
+  StrategyKind kind_;
+  model::CompensationDesign design_;
+  dsp::TransferFunction f_tf_;
+  dsp::TransferFunction k_tf_;
+  dsp::IirFilter f_;
+  dsp::IirFilter k_;
+  double inv_period_;
+  double last_speed_ = 0.0;
+  double acceleration_ = 0.0;
+  bool primed_ = false;
+};
+
+// The target a/Delta T: a turbine of inertia J_t behind the same delay and hold, P/J_t (eq. 9).
+dsp::TransferFunction delayed_turbine(const model::CompensationDesign& d);
+
+}  // namespace wtsim::control

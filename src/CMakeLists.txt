@@ -1,0 +1,18 @@
+add_library(wtsim_core STATIC
+  dsp/transfer_function.cpp
+  dsp/iir_filter.cpp
+  model/design.cpp
+  model/plant.cpp
+  control/strategy.cpp
+  control/analysis.cpp
+  io/atomic_file.cpp
+)
+target_include_directories(wtsim_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(wtsim_core PUBLIC Eigen3::Eigen)
+
+add_executable(wtsim
+  apps/wtsim_main.cpp
+  apps/analyze_command.cpp
+)
+target_link_libraries(wtsim PRIVATE wtsim_core CLI11::CLI11 nlohmann_json::nlohmann_json)
+install(TARGETS wtsim RUNTIME DESTINATION bin)

@@ -1,0 +1,36 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(wtsim_test_support STATIC support/alloc_counter.cpp)
+target_include_directories(wtsim_test_support PUBLIC support)
+
+add_executable(wtsim_unit_tests
+  unit/transfer_function_test.cpp
+  unit/iir_filter_test.cpp
+  unit/design_test.cpp
+  unit/plant_test.cpp
+  unit/strategy_test.cpp
+  unit/analysis_test.cpp
+)
+target_link_libraries(wtsim_unit_tests PRIVATE wtsim_core wtsim_test_support GTest::gmock
+                      GTest::gtest_main)
+gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(wtsim_integration_tests
+  integration/analyze_cli_test.cpp
+)
+target_link_libraries(wtsim_integration_tests PRIVATE wtsim_core GTest::gmock GTest::gtest_main
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(wtsim_integration_tests PRIVATE
+  WTSIM_BIN="$<TARGET_FILE:wtsim>" WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(wtsim_integration_tests wtsim)
+gtest_discover_tests(wtsim_integration_tests DISCOVERY_TIMEOUT 60)
+
+# clang-format applied to every C++ source: fails when a file is not formatted.
+find_program(CLANG_FORMAT clang-format REQUIRED)
+file(GLOB_RECURSE WTSIM_FORMATTED_SOURCES CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/include/*.hpp ${PROJECT_SOURCE_DIR}/src/*.cpp
+  ${PROJECT_SOURCE_DIR}/src/*.hpp ${PROJECT_SOURCE_DIR}/tests/*.cpp
+  ${PROJECT_SOURCE_DIR}/tests/*.hpp ${PROJECT_SOURCE_DIR}/bench/*.cpp)
+add_test(NAME clang_format_applied
+         COMMAND ${CLANG_FORMAT} --dry-run --Werror ${WTSIM_FORMATTED_SOURCES})

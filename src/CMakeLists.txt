@@ -6,13 +6,24 @@ add_library(wtsim_core STATIC
   control/strategy.cpp
   control/analysis.cpp
   io/atomic_file.cpp
+  model/aero.cpp
+  model/turbine.cpp
+  model/wind.cpp
+  model/reference_turbine.cpp
+  control/controller_core.cpp
+  emulator/emulator_core.cpp
+  config/yaml_reader.cpp
+  config/scenario.cpp
+  sim/metrics.cpp
+  sim/offline_bench.cpp
 )
 target_include_directories(wtsim_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(wtsim_core PUBLIC Eigen3::Eigen)
+target_link_libraries(wtsim_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
 
 add_executable(wtsim
   apps/wtsim_main.cpp
   apps/analyze_command.cpp
+  apps/simulate_command.cpp
 )
 target_link_libraries(wtsim PRIVATE wtsim_core CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS wtsim RUNTIME DESTINATION bin)

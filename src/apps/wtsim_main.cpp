@@ -5,11 +5,13 @@
 #include <iostream>
 
 #include "analyze_command.hpp"
+#include "simulate_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"wtsim: wind-turbine emulation on a motor test bench, with inertia compensation"};
   app.require_subcommand(1);
   wtsim::apps::add_analyze_command(app);
+  wtsim::apps::add_simulate_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,37 @@
+#pragma once
+// The content of the bus conversation, CANopen-shaped: SYNC from the controller, a command to
+// the drive, a feedback from it. The frame codec (byte layout, IDs, scaling) maps these to CAN
+// frames; the offline harness passes them as they are.
+
+#include <cstdint>
+
+namespace wtsim::can {
+
+struct SyncMsg {
+  std::uint8_t counter = 0;
+};
+
+// Control bits of the command.
+inline constexpr std::uint8_t kControlEnable = 0x01;
+inline constexpr std::uint8_t kControlResetFault = 0x02;
+
+struct CommandMsg {
+  double drive_torque_nm = 0.0;      // motor (drive) torque on the bench shaft
+  double generator_torque_nm = 0.0;  // load (generator) torque on the bench shaft
+  std::uint8_t control = 0;
+  std::uint8_t counter = 0;  // the SYNC counter it answers
+};
+
+// Status bits of the feedback.
+inline constexpr std::uint8_t kStatusEnabled = 0x01;
+inline constexpr std::uint8_t kStatusFault = 0x02;
+inline constexpr std::uint8_t kStatusWatchdog = 0x04;
+
+struct FeedbackMsg {
+  double speed_radps = 0.0;
+  double applied_torque_nm = 0.0;  // net torque on the shaft now (drive - generator)
+  std::uint8_t status = 0;
+  std::uint8_t counter = 0;  // the SYNC counter it answers
+};
+
+}  // namespace wtsim::can

@@ -1,0 +1,55 @@
+#pragma once
+// Deviation metrics of one run, computed after it (not real-time code).
+
+#include <vector>
+
+namespace wtsim::sim {
+
+struct Metrics {
+  bool stable = true;
+  double diverged_at_s = -1.0;  // < 0 when stable
+  double acc_dev_rms = 0.0;     // against the delay-aligned reference
+  double acc_dev_peak = 0.0;
+  double acc_dev_rms_rel = 0.0;  // over the reference's acceleration RMS
+  double acc_dev_rms_raw = 0.0;  // against the raw (undelayed) reference
+  double acc_dev_peak_raw = 0.0;
+  double acc_dev_rms_rel_raw = 0.0;
+  double speed_dev_rms_radps = 0.0;
+  double speed_dev_peak_radps = 0.0;
+  double speed_dev_rms_radps_raw = 0.0;
+  double speed_dev_peak_radps_raw = 0.0;
+  double hf_speed_fluct_rms_radps = 0.0;      // bench speed minus its low-pass
+  double ref_hf_speed_fluct_rms_radps = 0.0;  // the same of the delay-aligned reference
+  double ref_hf_speed_fluct_rms_radps_raw = 0.0;
+  double hf_speed_dev_rms_radps = 0.0;      // high-pass of (bench - aligned reference)
+  double hf_speed_dev_rms_radps_raw = 0.0;  // high-pass of (bench - raw reference)
+  double ref_acc_rms = 0.0;
+  int cycles = 0;
+};
+
+// Zero-phase first-order low-pass (forward and backward) at cutoff_hz, sampled at dt.
+std::vector<double> zero_phase_lowpass(const std::vector<double>& x, double dt, double cutoff_hz);
+double rms(const std::vector<double>& x, std::size_t from);
+
+struct MetricInputs {
+  double dt;
+  std::size_t settle_samples;  // samples skipped at the start
+  double hf_cutoff_hz;
+  const std::vector<double>* speed;
+  const std::vector<double>* accel;
+  const std::vector<double>* ref_speed;
+  const std::vector<double>* ref_accel;
+  const std::vector<double>* ref_aligned_speed;
+  const std::vector<double>* ref_aligned_accel;
+};
+
+Metrics compute_metrics(const MetricInputs& in);
+
+}  // namespace wtsim::sim
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace wtsim::sim {
+// The metrics as JSON, keys as documented for `wtsim simulate --json`.
+nlohmann::json metrics_json(const Metrics& m);
+}  // namespace wtsim::sim

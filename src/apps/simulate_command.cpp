@@ -1,0 +1,72 @@
+#include "simulate_command.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "wtsim/config/scenario.hpp"
+#include "wtsim/io/atomic_file.hpp"
+#include "wtsim/sim/offline_bench.hpp"
+
+namespace wtsim::apps {
+namespace {
+
+struct SimulateOptions {
+  std::string scenario;
+  std::vector<std::string> sets;
+  bool json = false;
+  std::string out;
+};
+
+int run_simulate(const SimulateOptions& o) {
+  const config::Scenario s = config::load_scenario(o.scenario, o.sets);
+  const sim::RunResult r = sim::run_offline(s);
+  nlohmann::json j = sim::metrics_json(r.metrics);
+  j["scenario"] = o.scenario;
+  j["strategy"] = std::string(control::to_string(s.controller.strategy));
+  j["multiple"] = s.controller.design.multiple;
+  j["initial_speed_radps"] = r.initial_speed_radps;
+  if (!o.out.empty()) {
+    std::filesystem::create_directories(o.out);
+    io::write_file_atomically(std::filesystem::path(o.out) / "telemetry.csv",
+                              sim::telemetry_csv(r.telemetry));
+    io::write_file_atomically(std::filesystem::path(o.out) / "summary.json", j.dump(2) + "\n");
+  }
+  if (o.json) {
+    std::cout << j.dump(2) << '\n';
+  } else {
+    const sim::Metrics& m = r.metrics;
+    std::printf(
+        "%s: strategy %s, M = %g, %d cycles, %s\n", o.scenario.c_str(),
+        std::string(control::to_string(s.controller.strategy)).c_str(),
+        s.controller.design.multiple, m.cycles,
+        m.stable ? "stable" : ("DIVERGED at " + std::to_string(m.diverged_at_s) + " s").c_str());
+    std::printf(
+        "  acceleration deviation RMS  %.6g rad/s^2 (%.4g of the reference's RMS); "
+        "raw %.6g (%.4g)\n",
+        m.acc_dev_rms, m.acc_dev_rms_rel, m.acc_dev_rms_raw, m.acc_dev_rms_rel_raw);
+    std::printf("  speed deviation RMS         %.6g rad/s; raw %.6g\n", m.speed_dev_rms_radps,
+                m.speed_dev_rms_radps_raw);
+    std::printf("  HF speed fluctuation RMS    %.6g rad/s (reference %.6g)\n",
+                m.hf_speed_fluct_rms_radps, m.ref_hf_speed_fluct_rms_radps);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_simulate_command(CLI::App& app) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* cmd = app.add_subcommand("simulate", "Run one scenario on the offline bench");
+  cmd->add_option("scenario", o->scenario, "scenario YAML file")->required();
+  cmd->add_option("--set", o->sets, "override a key: --set bench.delay.k0=3 (repeatable)");
+  cmd->add_flag("--json", o->json, "print the metrics as one JSON object");
+  cmd->add_option("--out", o->out, "write telemetry.csv and summary.json to this directory");
+  cmd->callback([o] {
+    if (run_simulate(*o) != 0) throw CLI::RuntimeError(1);
+  });
+}
+
+}  // namespace wtsim::apps

@@ -1,0 +1,231 @@
+#include "wtsim/config/scenario.hpp"
+
+#include "wtsim/config/yaml_reader.hpp"
+#include "wtsim/model/aero.hpp"
+
+namespace wtsim::config {
+namespace {
+
+model::TurbineParams read_turbine(const MapReader& t) {
+  model::TurbineParams p;
+  p.name = t.string("name", "turbine");
+  p.rotor_radius_m = t.number("rotor_radius_m", positive());
+  p.air_density_kgm3 = t.number("air_density_kgm3", positive(), 1.225);
+  p.gearbox_ratio = t.number("gearbox_ratio", positive());
+  p.capacity_scale = t.number("capacity_scale", positive(), 1.0);
+  p.pitch_deg = t.number("pitch_deg", Range{-10.0, 90.0}, 0.0);
+  if (auto cp = t.optional_map("cp")) {
+    const std::string model = cp->choice("model", {"analytic", "rosco_table"}, "analytic");
+    if (model == "rosco_table") {
+      const std::string file = cp->path_value("file");
+      try {
+        p.cp = model::PowerCoefficient(model::read_rosco_cp_table(file));
+      } catch (const std::runtime_error& e) {
+        cp->fail("file", std::string("a readable ROSCO Cp_Ct_Cq table (") + e.what() + ")");
+      }
+    }
+    cp->finish();
+  }
+  if (auto g = t.optional_map("generator")) {
+    model::GeneratorLaw& law = p.generator;
+    const std::string kind = g->choice("law", {"mppt", "constant", "profile"}, "mppt");
+    law.kind = kind == "mppt"       ? model::GeneratorLaw::Kind::kMppt
+               : kind == "constant" ? model::GeneratorLaw::Kind::kConstant
+                                    : model::GeneratorLaw::Kind::kProfile;
+    law.k_opt_nms2 = g->number("k_opt_nms2", non_negative(), 0.0);
+    if (law.kind == model::GeneratorLaw::Kind::kConstant) {
+      law.torque_nm = g->number("torque_nm", Range{});
+    }
+    if (law.kind == model::GeneratorLaw::Kind::kProfile) {
+      const YAML::Node pr = g->raw("profile");
+      if (!pr.IsSequence() || pr.size() == 0) {
+        g->fail("profile", "a list of [time_s, torque_nm] pairs with increasing time");
+      }
+      for (std::size_t i = 0; i < pr.size(); ++i) {
+        const std::string kp = g->key_path("profile") + "[" + std::to_string(i) + "]";
+        const std::string what = "a pair [time_s, torque_nm], time increasing";
+        if (!pr[i].IsSequence() || pr[i].size() != 2) g->fail_node(pr[i], kp, what);
+        double tt = 0, tq = 0;
+        try {
+          tt = pr[i][0].as<double>();
+          tq = pr[i][1].as<double>();
+        } catch (const YAML::Exception&) {
+          g->fail_node(pr[i], kp, what);
+        }
+        if (!std::isfinite(tt) || !std::isfinite(tq) ||
+            (!law.profile.empty() && !(tt > law.profile.back().first))) {
+          g->fail_node(pr[i], kp, what);
+        }
+        law.profile.emplace_back(tt, tq);
+      }
+    }
+    law.torque_min_nm = g->number("torque_min_nm", Range{}, 0.0);
+    law.torque_max_nm =
+        g->number("torque_max_nm", Range{law.torque_min_nm, std::numeric_limits<double>::max()},
+                  std::numeric_limits<double>::infinity());
+    g->finish();
+  }
+  t.finish();
+  return p;
+}
+
+model::WindConfig read_wind(const MapReader& w, double duration_s) {
+  using K = model::WindConfig::Kind;
+  model::WindConfig c;
+  const std::string type = w.choice(
+      "type", {"constant", "step", "ramp", "sine", "kaimal", "openfast", "csv"}, "constant");
+  c.kind = type == "constant"   ? K::kConstant
+           : type == "step"     ? K::kStep
+           : type == "ramp"     ? K::kRamp
+           : type == "sine"     ? K::kSine
+           : type == "kaimal"   ? K::kKaimal
+           : type == "openfast" ? K::kOpenFast
+                                : K::kCsv;
+  const Range speed{0.0, 100.0};
+  if (c.kind != K::kOpenFast && c.kind != K::kCsv) {
+    c.mean_mps = w.number("mean_mps", Range{0.0, 100.0, true, false});
+  }
+  switch (c.kind) {
+    case K::kStep:
+      c.step_time_s = w.number("step_time_s", non_negative());
+      c.step_to_mps = w.number("step_to_mps", speed);
+      break;
+    case K::kRamp:
+      c.ramp_start_s = w.number("ramp_start_s", non_negative());
+      c.ramp_end_s = w.number("ramp_end_s", Range{c.ramp_start_s, 1e9, true, false});
+      c.ramp_to_mps = w.number("ramp_to_mps", speed);
+      break;
+    case K::kSine:
+      c.sine_amplitude_mps = w.number("sine_amplitude_mps", Range{0.0, c.mean_mps});
+      c.sine_frequency_hz = w.number("sine_frequency_hz", positive());
+      break;
+    case K::kKaimal: {
+      const std::string cls = w.choice("turbulence_class", {"A", "B", "C"}, "A");
+      c.turbulence_class = cls[0];
+      c.turbulence_intensity = w.number("turbulence_intensity", Range{0.0, 1.0}, 0.0);
+      c.hub_height_m = w.number("hub_height_m", positive(), 30.0);
+      c.sample_s = w.number("sample_s", Range{1e-3, 1.0}, 0.05);
+      c.seed = static_cast<std::uint64_t>(w.integer("seed", 0, 2147483647L, 1));
+      break;
+    }
+    case K::kOpenFast:
+    case K::kCsv:
+      c.file = w.path_value("file");
+      try {
+        model::Wind::build(c, duration_s);
+      } catch (const std::runtime_error& e) {
+        w.fail("file", std::string("a wind file covering the run (") + e.what() + ")");
+      }
+      break;
+    case K::kConstant:
+      break;
+  }
+  w.finish();
+  return c;
+}
+
+}  // namespace
+
+model::TurbineParams load_turbine(const std::string& path) {
+  return read_turbine(MapReader::document(load_yaml_file(path), path));
+}
+
+Scenario read_scenario(const YAML::Node& root, const std::string& path,
+                       const std::set<std::string>& overridden) {
+  const MapReader doc = MapReader::document(root, path, overridden);
+  Scenario s;
+  s.source = path;
+  s.duration_s = doc.number("duration_s", Range{0.0, 1e6, true, false});
+  doc.string("name", "");  // optional label
+
+  const MapReader bench = doc.map("bench");
+  model::CompensationDesign& d = s.controller.design;
+  d.period_s = bench.number("period_s", Range{1e-4, 10.0});
+  d.shaft_inertia_kgm2 = bench.number("inertia_kgm2", positive());
+  s.viscous_friction_nms = bench.number("viscous_friction_nms", non_negative(), 0.0);
+  s.substep_s = bench.number("substep_s", Range{1e-6, d.period_s}, 1e-3);
+  if (bench.has("initial_speed_radps")) {
+    s.initial_speed_radps = bench.number("initial_speed_radps", Range{-1e4, 1e4});
+  } else {
+    bench.number("initial_speed_radps", Range{}, 0.0);  // mark as known
+  }
+  const MapReader delay = bench.map("delay");
+  d.delay_cycles = delay.integer("k0", 0, model::kMaxDelayCycles);
+  d.delay_fraction = delay.number("lambda", Range{0.0, 1.0, false, true});
+  delay.finish();
+  bench.finish();
+
+  const MapReader comp = doc.map("compensation");
+  const std::string strategy =
+      comp.choice("strategy", {"none", "conventional", "corrector", "suppressor"});
+  s.controller.strategy = *control::parse_strategy(strategy);
+  d.multiple = comp.number("multiple", Range{1.0, 1e4});
+  comp.finish();
+
+  const MapReader input = doc.map("input");
+  const std::string type = input.choice("type", {"wind", "torque_sine"});
+  s.controller.input = type == "wind" ? control::ControllerConfig::Input::kWind
+                                      : control::ControllerConfig::Input::kTorqueSine;
+  if (s.controller.input == control::ControllerConfig::Input::kTorqueSine) {
+    s.controller.sine_frequency_hz =
+        input.number("frequency_hz", Range{0.0, 0.5 / d.period_s, true, true});
+    s.controller.sine_amplitude_nm = input.number("amplitude_nm", Range{0.0, 1e6, true, false});
+  } else {
+    input.number("frequency_hz", Range{}, 0.0);
+    input.number("amplitude_nm", Range{}, 0.0);
+  }
+  input.finish();
+
+  if (doc.has("turbine")) {
+    const YAML::Node t = doc.raw("turbine");
+    if (t.IsScalar()) {
+      s.turbine_file = doc.path_value("turbine");
+      s.turbine = load_turbine(s.turbine_file);
+    } else if (t.IsMap()) {
+      s.turbine = read_turbine(doc.map("turbine"));
+    } else {
+      doc.fail("turbine", "a turbine file name or a mapping");
+    }
+  } else if (s.controller.input == control::ControllerConfig::Input::kWind) {
+    doc.fail("turbine", "a turbine file name or a mapping (required with input.type wind)");
+  } else {
+    doc.raw("turbine");
+  }
+
+  if (auto w = doc.optional_map("wind")) {
+    s.wind = read_wind(*w, s.duration_s);
+  } else if (s.controller.input == control::ControllerConfig::Input::kWind) {
+    doc.fail("wind", "a mapping (required with input.type wind)");
+  }
+
+  if (auto r = doc.optional_map("reference")) {
+    s.reference_step_s = r->number("step_s", Range{1e-5, d.period_s}, 0.01);
+    r->finish();
+  }
+  s.reference_step_s = std::min(s.reference_step_s, d.period_s);
+  if (auto m = doc.optional_map("metrics")) {
+    s.settle_s = m->number("settle_s", Range{0.0, s.duration_s, false, true}, 5.0);
+    s.hf_cutoff_hz = m->number("hf_cutoff_hz", Range{0.0, 0.5 / d.period_s, true, true}, 1.0);
+    m->finish();
+  }
+  s.settle_s = std::min(s.settle_s, 0.5 * s.duration_s);
+  if (auto l = doc.optional_map("limits")) {
+    s.divergence_speed_radps = l->number("divergence_speed_radps", positive(), 1000.0);
+    l->finish();
+  }
+  doc.finish();
+  try {
+    model::validate(d);
+  } catch (const model::ParameterError& e) {
+    throw ConfigError(path + ": " + e.what());
+  }
+  return s;
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {
+  YAML::Node root = load_yaml_file(path);
+  const std::set<std::string> overridden = apply_overrides(root, sets);
+  return read_scenario(root, path, overridden);
+}
+
+}  // namespace wtsim::config

@@ -1,0 +1,310 @@
+#include "wtsim/config/yaml_reader.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace wtsim::config {
+namespace {
+
+std::string show(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsSequence()) return "a list";
+  return "a mapping";
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+YAML::Node load_yaml_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(path + ": is a directory, expected a YAML file");
+  }
+  std::ifstream in(path);
+  if (!in) {
+    throw ConfigError(path + ": cannot be read (" +
+                      (std::filesystem::exists(path, ec) ? "permission denied" : "no such file") +
+                      ")");
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  YAML::Node root;
+  try {
+    root = YAML::Load(ss.str());
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path + ":" + std::to_string(e.mark.line + 1) + ":" +
+                      std::to_string(e.mark.column + 1) + ": malformed YAML: " + e.msg);
+  }
+  if (!root.IsDefined() || root.IsNull())
+    throw ConfigError(path + ": is empty, expected a mapping");
+  if (!root.IsMap()) throw ConfigError(path + ":1:1: expected a mapping of keys at the top level");
+  return root;
+}
+
+std::set<std::string> apply_overrides(YAML::Node& root, const std::vector<std::string>& sets) {
+  std::set<std::string> keys;
+  for (const std::string& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw ConfigError("--set '" + s + "': expected key.path=value");
+    }
+    const std::string key = s.substr(0, eq);
+    YAML::Node value;
+    try {
+      value = YAML::Load(s.substr(eq + 1));
+    } catch (const YAML::Exception& e) {
+      throw ConfigError("--set '" + s + "': the value is not valid YAML: " + e.msg);
+    }
+    std::vector<std::string> parts;
+    std::stringstream ks(key);
+    for (std::string p; std::getline(ks, p, '.');) {
+      if (p.empty()) throw ConfigError("--set '" + s + "': empty component in key path");
+      parts.push_back(p);
+    }
+    // yaml-cpp's operator[] returns handles into the same tree, so walk with reset().
+    YAML::Node cur;
+    cur.reset(root);
+    for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+      YAML::Node next = cur[parts[i]];
+      if (next.IsDefined() && !next.IsNull() && !next.IsMap()) {
+        throw ConfigError("--set '" + s + "': '" + parts[i] + "' is not a mapping");
+      }
+      if (!next.IsDefined() || next.IsNull()) cur[parts[i]] = YAML::Node(YAML::NodeType::Map);
+      YAML::Node child = cur[parts[i]];
+      cur.reset(child);
+    }
+    cur[parts.back()] = value;
+    keys.insert(key);
+  }
+  return keys;
+}
+
+std::string Range::describe() const {
+  const bool lo = std::isfinite(min), hi = std::isfinite(max);
+  if (lo && hi) {
+    return std::string("a number in ") + (min_open ? "(" : "[") + fmt(min) + ", " + fmt(max) +
+           (max_open ? ")" : "]");
+  }
+  if (lo) return std::string("a number ") + (min_open ? "> " : ">= ") + fmt(min);
+  if (hi) return std::string("a number ") + (max_open ? "< " : "<= ") + fmt(max);
+  return "a finite number";
+}
+
+bool Range::contains(double v) const {
+  if (!std::isfinite(v)) return false;
+  if (min_open ? v <= min : v < min) return false;
+  if (max_open ? v >= max : v > max) return false;
+  return true;
+}
+
+MapReader::MapReader(YAML::Node node, std::string path, std::shared_ptr<const Context> ctx)
+    : node_(std::move(node)), path_(std::move(path)), ctx_(std::move(ctx)) {}
+
+MapReader MapReader::document(const YAML::Node& root, const std::string& file,
+                              std::set<std::string> overridden) {
+  auto ctx = std::make_shared<Context>(Context{file, std::move(overridden)});
+  MapReader r(root, "", ctx);
+  if (!root.IsMap()) r.fail_node(root, "(top level)", "a mapping");
+  return r;
+}
+
+std::string MapReader::key_path(const std::string& key) const {
+  return path_.empty() ? key : path_ + "." + key;
+}
+
+void MapReader::fail_node(const YAML::Node& n, const std::string& kp,
+                          const std::string& expected) const {
+  std::string where;
+  if (ctx_->overridden.count(kp)) {
+    where = "--set " + kp;
+  } else {
+    const YAML::Mark m = (n.IsDefined() ? n : node_).Mark();
+    where = ctx_->file;
+    if (m.line >= 0) where += ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
+  }
+  throw ConfigError(where + ": key '" + kp + "': found " + show(n) + ", expected " + expected);
+}
+
+void MapReader::fail(const std::string& key, const std::string& expected) const {
+  fail_node(node_[key], key_path(key), expected);
+}
+
+YAML::Node MapReader::get(const std::string& key) const {
+  used_.insert(key);
+  return node_[key];
+}
+
+bool MapReader::has(const std::string& key) const {
+  const YAML::Node n = node_[key];
+  return n.IsDefined() && !n.IsNull();
+}
+
+double MapReader::number(const std::string& key, const Range& r) const {
+  const YAML::Node n = get(key);
+  if (!n.IsDefined() || n.IsNull()) fail(key, r.describe() + " (the key is required)");
+  if (!n.IsScalar()) fail(key, r.describe());
+  double v = 0.0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    fail(key, r.describe());
+  }
+  if (!r.contains(v)) fail(key, r.describe());
+  return v;
+}
+
+double MapReader::number(const std::string& key, const Range& r, double fallback) const {
+  if (!has(key)) {
+    used_.insert(key);
+    return fallback;
+  }
+  return number(key, r);
+}
+
+int MapReader::integer(const std::string& key, long min, long max) const {
+  const std::string expected =
+      "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  const YAML::Node n = get(key);
+  if (!n.IsDefined() || n.IsNull()) fail(key, expected + " (the key is required)");
+  if (!n.IsScalar()) fail(key, expected);
+  long v = 0;
+  try {
+    v = n.as<long>();
+  } catch (const YAML::Exception&) {
+    fail(key, expected);
+  }
+  if (v < min || v > max) fail(key, expected);
+  return static_cast<int>(v);
+}
+
+int MapReader::integer(const std::string& key, long min, long max, int fallback) const {
+  if (!has(key)) {
+    used_.insert(key);
+    return fallback;
+  }
+  return integer(key, min, max);
+}
+
+bool MapReader::boolean(const std::string& key, bool fallback) const {
+  if (!has(key)) {
+    used_.insert(key);
+    return fallback;
+  }
+  const YAML::Node n = get(key);
+  try {
+    if (n.IsScalar()) return n.as<bool>();
+  } catch (const YAML::Exception&) {
+  }
+  fail(key, "true or false");
+}
+
+std::string MapReader::string(const std::string& key) const {
+  const YAML::Node n = get(key);
+  if (!n.IsDefined() || n.IsNull()) fail(key, "a string (the key is required)");
+  if (!n.IsScalar()) fail(key, "a string");
+  return n.Scalar();
+}
+
+std::string MapReader::string(const std::string& key, const std::string& fallback) const {
+  if (!has(key)) {
+    used_.insert(key);
+    return fallback;
+  }
+  return string(key);
+}
+
+std::string MapReader::choice(const std::string& key,
+                              const std::vector<std::string>& options) const {
+  std::string expected = "one of";
+  for (std::size_t i = 0; i < options.size(); ++i) {
+    expected += (i ? ", " : " ") + options[i];
+  }
+  const YAML::Node n = get(key);
+  if (!n.IsDefined() || n.IsNull()) fail(key, expected + " (the key is required)");
+  if (n.IsScalar()) {
+    for (const auto& o : options) {
+      if (n.Scalar() == o) return o;
+    }
+  }
+  fail(key, expected);
+}
+
+std::string MapReader::choice(const std::string& key, const std::vector<std::string>& options,
+                              const std::string& fallback) const {
+  if (!has(key)) {
+    used_.insert(key);
+    return fallback;
+  }
+  return choice(key, options);
+}
+
+std::vector<double> MapReader::numbers(const std::string& key, const Range& r) const {
+  const YAML::Node n = get(key);
+  if (!n.IsSequence() || n.size() == 0) fail(key, "a non-empty list of " + r.describe() + "s");
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    double v = 0.0;
+    bool ok = n[i].IsScalar();
+    if (ok) {
+      try {
+        v = n[i].as<double>();
+      } catch (const YAML::Exception&) {
+        ok = false;
+      }
+    }
+    if (!ok || !r.contains(v)) {
+      fail_node(n[i], key_path(key) + "[" + std::to_string(i) + "]", r.describe());
+    }
+    out.push_back(v);
+  }
+  return out;
+}
+
+MapReader MapReader::map(const std::string& key) const {
+  const YAML::Node n = get(key);
+  if (!n.IsDefined() || n.IsNull()) fail(key, "a mapping (the key is required)");
+  if (!n.IsMap()) fail(key, "a mapping");
+  return MapReader(n, key_path(key), ctx_);
+}
+
+std::optional<MapReader> MapReader::optional_map(const std::string& key) const {
+  if (!has(key)) {
+    used_.insert(key);
+    return std::nullopt;
+  }
+  return map(key);
+}
+
+YAML::Node MapReader::raw(const std::string& key) const {
+  return get(key);
+}
+
+std::string MapReader::path_value(const std::string& key) const {
+  const std::string v = string(key);
+  const std::filesystem::path p(v);
+  if (p.is_absolute()) return v;
+  return (std::filesystem::path(ctx_->file).parent_path() / p).lexically_normal().string();
+}
+
+void MapReader::finish() const {
+  for (const auto& kv : node_) {
+    const std::string k = kv.first.Scalar();
+    if (used_.count(k)) continue;
+    std::string known;
+    for (const auto& u : used_) known += (known.empty() ? "" : ", ") + u;
+    const YAML::Mark m = kv.first.Mark();
+    throw ConfigError(ctx_->file + ":" + std::to_string(m.line + 1) + ":" +
+                      std::to_string(m.column + 1) + ": unknown key '" + key_path(k) +
+                      "', expected one of: " + known);
+  }
+}
+
+}  // namespace wtsim::config

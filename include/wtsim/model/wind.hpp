@@ -60,8 +60,9 @@ double kaimal_psd(double f_hz, double sigma, double length_scale_m, double mean_
 double kaimal_length_scale(double hub_height_m);
 // Normal turbulence model: sigma = I_ref (0.75 V + 5.6).
 double iec_ntm_sigma(char turbulence_class, double mean_mps);
-// A Kaimal series of at least n samples (rounded up to a power of two) at dt, mean V and standard deviation exactly sigma, from the
-// seed (reproducible across runs and machines: phases from mt19937_64's raw output).
+// A Kaimal series of at least n samples (rounded up to a power of two) at dt, mean V and standard
+// deviation exactly sigma, from the seed (reproducible across runs and machines: phases from
+// mt19937_64's raw output).
 std::vector<double> kaimal_series(std::size_t n, double dt, double mean_mps, double sigma,
                                   double length_scale_m, std::uint64_t seed);
 

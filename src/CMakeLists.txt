@@ -16,14 +16,19 @@ add_library(wtsim_core STATIC
   config/scenario.cpp
   sim/metrics.cpp
   sim/offline_bench.cpp
+  campaign/campaign.cpp
 )
 target_include_directories(wtsim_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(wtsim_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(wtsim_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
+                      Threads::Threads)
 
 add_executable(wtsim
   apps/wtsim_main.cpp
   apps/analyze_command.cpp
   apps/simulate_command.cpp
+  apps/campaign_command.cpp
 )
+target_compile_definitions(wtsim PRIVATE
+  WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
 target_link_libraries(wtsim PRIVATE wtsim_core CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS wtsim RUNTIME DESTINATION bin)

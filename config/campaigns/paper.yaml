@@ -1,2 +1,27 @@
-# The paper's section 4 and Fig. 4 (filled in by the campaign runner).
+# The paper's section 4: the Table 1 bench (T = 40 ms, J_s = 0.72 kg m^2, delay (4, 0.5)) under
+# turbulent wind, the corrector of ref. [10] against the proposed suppressor at multiples 2.5
+# and 10, each beside the real turbine (Figs. 5, 9-12); and Fig. 4, the acceleration deviation
+# under a unit sinusoidal Delta T against the multiple.
 name: paper
+description: Wang et al., inertia compensation with a fractional-order delay deviation suppressor
+base: ../scenarios/table1.yaml
+groups:
+  - name: turbulent
+    set:
+      duration_s: 300
+    matrix:
+      compensation.multiple: [2.5, 10]
+      compensation.strategy: [corrector, suppressor]
+  - name: conventional
+    set:
+      duration_s: 60
+      compensation.strategy: conventional
+    matrix:
+      compensation.multiple: [2.5, 10]
+  - name: fig4
+    set:
+      duration_s: 60
+      input: {type: torque_sine, frequency_hz: 1.0, amplitude_nm: 1.0}
+    matrix:
+      compensation.strategy: [corrector, suppressor]
+      compensation.multiple: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20]

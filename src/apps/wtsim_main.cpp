@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "analyze_command.hpp"
+#include "campaign_command.hpp"
 #include "simulate_command.hpp"
 
 int main(int argc, char** argv) {
@@ -12,8 +13,11 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   wtsim::apps::add_analyze_command(app);
   wtsim::apps::add_simulate_command(app);
+  wtsim::apps::add_campaign_command(app);
   try {
     app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const std::exception& e) {

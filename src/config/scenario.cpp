@@ -131,7 +131,7 @@ model::TurbineParams load_turbine(const std::string& path) {
 }
 
 Scenario read_scenario(const YAML::Node& root, const std::string& path,
-                       const std::set<std::string>& overridden) {
+                       const Overrides& overridden) {
   const MapReader doc = MapReader::document(root, path, overridden);
   Scenario s;
   s.source = path;
@@ -224,7 +224,7 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {
   YAML::Node root = load_yaml_file(path);
-  const std::set<std::string> overridden = apply_overrides(root, sets);
+  const Overrides overridden = apply_overrides(root, sets);
   return read_scenario(root, path, overridden);
 }
 

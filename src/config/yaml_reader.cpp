@@ -49,42 +49,77 @@ YAML::Node load_yaml_file(const std::string& path) {
   return root;
 }
 
-std::set<std::string> apply_overrides(YAML::Node& root, const std::vector<std::string>& sets) {
-  std::set<std::string> keys;
+namespace {
+
+std::vector<std::string> split_key(const std::string& key, const std::string& origin) {
+  std::vector<std::string> parts;
+  std::stringstream ks(key);
+  for (std::string p; std::getline(ks, p, '.');) {
+    if (p.empty()) throw ConfigError(origin + ": empty component in key path '" + key + "'");
+    parts.push_back(p);
+  }
+  if (parts.empty()) throw ConfigError(origin + ": empty key path");
+  return parts;
+}
+
+void merge_into(YAML::Node target, const YAML::Node& value, const std::string& path,
+                const std::string& origin, Overrides& out) {
+  for (const auto& kv : value) {
+    const std::string k = kv.first.Scalar();
+    const std::string kp = path + "." + k;
+    YAML::Node existing = target[k];
+    if (kv.second.IsMap() && existing.IsMap()) {
+      merge_into(existing, kv.second, kp, origin, out);
+    } else {
+      target[k] = YAML::Clone(kv.second);
+      out[kp] = origin;
+    }
+  }
+}
+
+}  // namespace
+
+void apply_override(YAML::Node& root, const std::string& key_path, const YAML::Node& value,
+                    const std::string& origin, Overrides& out) {
+  const std::vector<std::string> parts = split_key(key_path, origin);
+  // yaml-cpp's operator[] returns handles into the same tree; walk with reset().
+  YAML::Node cur;
+  cur.reset(root);
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = cur[parts[i]];
+    if (next.IsDefined() && !next.IsNull() && !next.IsMap()) {
+      throw ConfigError(origin + ": '" + parts[i] + "' in '" + key_path + "' is not a mapping");
+    }
+    if (!next.IsDefined() || next.IsNull()) cur[parts[i]] = YAML::Node(YAML::NodeType::Map);
+    YAML::Node child = cur[parts[i]];
+    cur.reset(child);
+  }
+  YAML::Node existing = cur[parts.back()];
+  if (value.IsMap() && existing.IsMap()) {
+    merge_into(existing, value, key_path, origin, out);
+  } else {
+    cur[parts.back()] = YAML::Clone(value);
+  }
+  out[key_path] = origin;
+}
+
+Overrides apply_overrides(YAML::Node& root, const std::vector<std::string>& sets) {
+  Overrides out;
   for (const std::string& s : sets) {
+    const std::string origin = "--set " + s;
     const auto eq = s.find('=');
     if (eq == std::string::npos || eq == 0) {
       throw ConfigError("--set '" + s + "': expected key.path=value");
     }
-    const std::string key = s.substr(0, eq);
     YAML::Node value;
     try {
       value = YAML::Load(s.substr(eq + 1));
     } catch (const YAML::Exception& e) {
       throw ConfigError("--set '" + s + "': the value is not valid YAML: " + e.msg);
     }
-    std::vector<std::string> parts;
-    std::stringstream ks(key);
-    for (std::string p; std::getline(ks, p, '.');) {
-      if (p.empty()) throw ConfigError("--set '" + s + "': empty component in key path");
-      parts.push_back(p);
-    }
-    // yaml-cpp's operator[] returns handles into the same tree, so walk with reset().
-    YAML::Node cur;
-    cur.reset(root);
-    for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
-      YAML::Node next = cur[parts[i]];
-      if (next.IsDefined() && !next.IsNull() && !next.IsMap()) {
-        throw ConfigError("--set '" + s + "': '" + parts[i] + "' is not a mapping");
-      }
-      if (!next.IsDefined() || next.IsNull()) cur[parts[i]] = YAML::Node(YAML::NodeType::Map);
-      YAML::Node child = cur[parts[i]];
-      cur.reset(child);
-    }
-    cur[parts.back()] = value;
-    keys.insert(key);
+    apply_override(root, s.substr(0, eq), value, origin, out);
   }
-  return keys;
+  return out;
 }
 
 std::string Range::describe() const {
@@ -109,7 +144,7 @@ MapReader::MapReader(YAML::Node node, std::string path, std::shared_ptr<const Co
     : node_(std::move(node)), path_(std::move(path)), ctx_(std::move(ctx)) {}
 
 MapReader MapReader::document(const YAML::Node& root, const std::string& file,
-                              std::set<std::string> overridden) {
+                              Overrides overridden) {
   auto ctx = std::make_shared<Context>(Context{file, std::move(overridden)});
   MapReader r(root, "", ctx);
   if (!root.IsMap()) r.fail_node(root, "(top level)", "a mapping");
@@ -123,8 +158,8 @@ std::string MapReader::key_path(const std::string& key) const {
 void MapReader::fail_node(const YAML::Node& n, const std::string& kp,
                           const std::string& expected) const {
   std::string where;
-  if (ctx_->overridden.count(kp)) {
-    where = "--set " + kp;
+  if (const auto it = ctx_->overridden.find(kp); it != ctx_->overridden.end()) {
+    where = it->second;
   } else {
     const YAML::Mark m = (n.IsDefined() ? n : node_).Mark();
     where = ctx_->file;
@@ -301,9 +336,12 @@ void MapReader::finish() const {
     std::string known;
     for (const auto& u : used_) known += (known.empty() ? "" : ", ") + u;
     const YAML::Mark m = kv.first.Mark();
-    throw ConfigError(ctx_->file + ":" + std::to_string(m.line + 1) + ":" +
-                      std::to_string(m.column + 1) + ": unknown key '" + key_path(k) +
-                      "', expected one of: " + known);
+    const auto origin = ctx_->overridden.find(key_path(k));
+    const std::string where =
+        origin != ctx_->overridden.end()
+            ? origin->second
+            : ctx_->file + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
+    throw ConfigError(where + ": unknown key '" + key_path(k) + "', expected one of: " + known);
   }
 }
 

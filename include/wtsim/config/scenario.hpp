@@ -4,8 +4,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <map>
 #include <optional>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -35,7 +35,7 @@ struct Scenario {
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets = {});
 // The same from an already-parsed document (campaigns apply their overrides to it).
 Scenario read_scenario(const YAML::Node& root, const std::string& path,
-                       const std::set<std::string>& overridden);
+                       const std::map<std::string, std::string>& overridden);
 model::TurbineParams load_turbine(const std::string& path);
 
 }  // namespace wtsim::config

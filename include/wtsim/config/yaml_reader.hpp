@@ -24,9 +24,16 @@ class ConfigError : public std::runtime_error {
 // Loads a YAML file; a missing, unreadable, empty or malformed file is a ConfigError.
 YAML::Node load_yaml_file(const std::string& path);
 
-// Applies "a.b.c=value" overrides to a document (value parsed as YAML). Returns the key paths
-// overridden. Throws ConfigError on a malformed override.
-std::set<std::string> apply_overrides(YAML::Node& root, const std::vector<std::string>& sets);
+// Where an overridden key's value came from ("--set k=v", "campaign.yaml:12:7"), by key path.
+using Overrides = std::map<std::string, std::string>;
+
+// Applies "a.b.c=value" overrides to a document (value parsed as YAML). Throws ConfigError on
+// a malformed override.
+Overrides apply_overrides(YAML::Node& root, const std::vector<std::string>& sets);
+// Sets key path a.b.c of root to value (a mapping value is merged into an existing mapping) and
+// records origin for every key path it sets.
+void apply_override(YAML::Node& root, const std::string& key_path, const YAML::Node& value,
+                    const std::string& origin, Overrides& out);
 
 struct Range {
   double min = -std::numeric_limits<double>::infinity();
@@ -48,12 +55,12 @@ class MapReader {
  public:
   struct Context {
     std::string file;
-    std::set<std::string> overridden;
+    Overrides overridden;
   };
   MapReader(YAML::Node node, std::string path, std::shared_ptr<const Context> ctx);
   // The top-level document of a file.
   static MapReader document(const YAML::Node& root, const std::string& file,
-                            std::set<std::string> overridden = {});
+                            Overrides overridden = {});
 
   bool has(const std::string& key) const;
   double number(const std::string& key, const Range& r) const;

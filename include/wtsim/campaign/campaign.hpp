@@ -1,0 +1,77 @@
+#pragma once
+// YAML test campaigns: groups of runs over a base scenario, each group a fixed set of overrides
+// and/or a matrix (the cartesian product of its keys' values), run in parallel on the offline
+// bench, resumable, shardable.
+//
+//   name: paper
+//   base: ../scenarios/table1.yaml          # relative to the campaign file
+//   groups:
+//     - name: turbulent
+//       set: {duration_s: 300}
+//       matrix:
+//         compensation.strategy: [corrector, suppressor]
+//         compensation.multiple: [2.5, 10]
+//   runs:                                   # single runs (a group each), optional
+//     - name: conventional-2.5
+//       set: {compensation.strategy: conventional, compensation.multiple: 2.5}
+
+#include <yaml-cpp/yaml.h>
+
+#include <atomic>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "wtsim/config/scenario.hpp"
+
+namespace wtsim::campaign {
+
+struct Run {
+  std::string id;  // unique, a directory name
+  std::string group;
+  std::vector<std::pair<std::string, std::string>> params;  // key path -> value, as written
+  config::Scenario scenario;
+  std::string fingerprint;  // of the resolved scenario document: a changed run is redone
+};
+
+struct Campaign {
+  std::string name;
+  std::string file;
+  std::string base;
+  std::vector<Run> runs;
+};
+
+// Reads and validates the campaign and every run's scenario; throws config::ConfigError
+// (file:line:column: key ...) before anything is written.
+Campaign load_campaign(const std::string& path);
+
+// Indices of runs in shard i of n (1-based i): those with index % n == i - 1.
+std::vector<std::size_t> shard(std::size_t runs, int i, int n);
+// Parses "i/N"; throws std::invalid_argument with a clear message.
+std::pair<int, int> parse_shard(const std::string& s);
+
+struct Options {
+  std::string out_dir;
+  int jobs = 0;  // 0: hardware concurrency
+  int shard_index = 1;
+  int shard_count = 1;
+  bool plots = true;
+  std::string plot_script;  // tools/plot_campaign.py
+  std::string python = "/usr/bin/python3";
+  bool progress = true;
+};
+
+struct Outcome {
+  std::size_t selected = 0;   // runs in this shard
+  std::size_t skipped = 0;    // already complete
+  std::size_t completed = 0;  // run now
+  std::size_t failed = 0;
+  bool interrupted = false;
+};
+
+// Runs the shard's runs not yet complete in out_dir, then writes summary.csv, summary.json and
+// report.md over every complete run of the campaign found there, and the figures. stop is
+// polled between runs (SIGINT/SIGTERM).
+Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool>& stop);
+
+}  // namespace wtsim::campaign

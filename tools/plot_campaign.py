@@ -1,0 +1,123 @@
+#!/usr/bin/python3
+"""Figures of a wtsim campaign: reads DIR/summary.json and the runs' telemetry, writes PNGs to
+DIR/figures/. Uses Debian's python3-matplotlib (Agg backend, no display).
+
+  plot_campaign.py DIR
+
+For every group of wind runs: per multiple, the acceleration and the speed of each strategy
+beside the real turbine (the paper's Figs. 9-12), and the wind (Fig. 5). For every group of
+torque_sine runs: the acceleration deviation against the multiple per strategy (Fig. 4).
+"""
+import csv
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+WINDOW_S = (100.0, 160.0)  # the stretch of the turbulent runs shown in time plots
+
+
+def read_telemetry(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {k: [float(r[k]) for r in rows] for k in rows[0].keys()} if rows else {}
+
+
+def window(t, *series):
+    lo, hi = WINDOW_S
+    if not t or t[-1] < hi:
+        lo, hi = (t[0] if t else 0.0), (t[-1] if t else 0.0)
+    idx = [i for i, x in enumerate(t) if lo <= x <= hi]
+    return [[s[i] for i in idx] for s in (t,) + series]
+
+
+def save(fig, out, name):
+    path = os.path.join(out, name)
+    fig.tight_layout()
+    fig.savefig(path + ".tmp.png", dpi=110)
+    os.replace(path + ".tmp.png", path)
+    plt.close(fig)
+
+
+def plot_wind_group(group, runs, root, out):
+    by_m = {}
+    for r in runs:
+        by_m.setdefault(r["multiple"], []).append(r)
+    first = None
+    for m, rs in sorted(by_m.items()):
+        rs = [r for r in rs if r["metrics"]["stable"]]
+        if not rs:
+            continue
+        tel = {r["strategy"]: read_telemetry(os.path.join(root, r["telemetry"])) for r in rs}
+        any_t = next(iter(tel.values()))
+        first = first or any_t
+        for what, col, ref, unit in (
+            ("acceleration", "accel_radps2", "ref_accel_radps2", "rad/s²"),
+            ("speed", "speed_radps", "ref_speed_radps", "rad/s"),
+        ):
+            fig, ax = plt.subplots(figsize=(9, 3.6))
+            t, r_ = window(any_t["time_s"], any_t[ref])
+            ax.plot(t, r_, color="black", lw=1.6, label="real turbine")
+            for s, d in sorted(tel.items()):
+                t, y = window(d["time_s"], d[col])
+                ax.plot(t, y, lw=0.9, label=f"bench, {s}")
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel(f"{what} ({unit})")
+            ax.set_title(f"{group}: {what} at M = {m:g}")
+            ax.grid(alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+            save(fig, out, f"{group}_{what}_M{m:g}.png")
+    if first:
+        fig, ax = plt.subplots(figsize=(9, 3.0))
+        ax.plot(first["time_s"], first["wind_mps"], lw=0.8)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("wind speed (m/s)")
+        ax.set_title(f"{group}: turbulent wind input")
+        ax.grid(alpha=0.3)
+        save(fig, out, f"{group}_wind.png")
+
+
+def plot_sine_group(group, runs, out):
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for s in sorted({r["strategy"] for r in runs}):
+        pts = sorted(
+            (r["multiple"], r["metrics"]["acc_dev_peak"] / max(r["metrics"]["ref_acc_rms"], 1e-300)
+             / 2 ** 0.5)
+            for r in runs
+            if r["strategy"] == s and r["metrics"]["stable"]
+        )
+        if pts:
+            ax.plot([p[0] for p in pts], [max(p[1], 1e-17) for p in pts], "o-", label=s)
+    ax.set_yscale("log")
+    ax.set_xlabel("inertia compensation multiple M")
+    ax.set_ylabel("deviation amplitude / target amplitude")
+    ax.set_title(f"{group}: acceleration deviation under a unit sinusoidal ΔT")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    save(fig, out, f"{group}_deviation_vs_multiple.png")
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit("usage: plot_campaign.py CAMPAIGN_OUTPUT_DIR")
+    root = sys.argv[1]
+    with open(os.path.join(root, "summary.json")) as f:
+        summary = json.load(f)
+    out = os.path.join(root, "figures")
+    os.makedirs(out, exist_ok=True)
+    groups = {}
+    for r in summary["runs"]:
+        groups.setdefault(r["group"], []).append(r)
+    for g, runs in groups.items():
+        if all(r["input"] == "torque_sine" for r in runs):
+            plot_sine_group(g, runs, out)
+        elif any(r["metrics"]["stable"] for r in runs):
+            plot_wind_group(g, [r for r in runs if r["input"] == "wind"], root, out)
+
+
+if __name__ == "__main__":
+    main()

@@ -11,13 +11,20 @@ add_executable(wtsim_unit_tests
   unit/plant_test.cpp
   unit/strategy_test.cpp
   unit/analysis_test.cpp
+  unit/aero_test.cpp
+  unit/wind_test.cpp
+  unit/scenario_test.cpp
 )
+target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_core wtsim_test_support GTest::gmock
                       GTest::gtest_main)
 gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(wtsim_integration_tests
   integration/analyze_cli_test.cpp
+  integration/simulate_cli_test.cpp
+  integration/offline_bench_test.cpp
+  integration/campaign_test.cpp
 )
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_core GTest::gmock GTest::gtest_main
                       nlohmann_json::nlohmann_json)

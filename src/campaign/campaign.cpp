@@ -199,7 +199,7 @@ Campaign load_campaign(const std::string& path) {
         run.params.emplace_back(s.key, show_value(s.value));
         const auto dot = s.key.rfind('.');
         id += "__" + (dot == std::string::npos ? s.key : s.key.substr(dot + 1)) + "=" +
-              (s.value.IsScalar() ? s.value.Scalar() : "#" + std::to_string(idx[k]));
+              (s.value.IsScalar() ? s.value.Scalar() : "_" + std::to_string(idx[k]));
       }
       run.id = sanitize(id);
       if (!ids.insert(run.id).second) {

@@ -81,44 +81,43 @@ model::WindConfig read_wind(const MapReader& w, double duration_s) {
            : type == "kaimal"   ? K::kKaimal
            : type == "openfast" ? K::kOpenFast
                                 : K::kCsv;
+  // Every wind key is known whatever the type (so --set wind.type=... works on any base);
+  // those the type needs are required, the others validated when present.
+  auto need = [&](const char* key, bool required) {
+    if (required && !w.has(key))
+      w.fail(key, std::string("a value (required with type ") + type + ")");
+  };
+  const bool from_file = c.kind == K::kOpenFast || c.kind == K::kCsv;
   const Range speed{0.0, 100.0};
-  if (c.kind != K::kOpenFast && c.kind != K::kCsv) {
-    c.mean_mps = w.number("mean_mps", Range{0.0, 100.0, true, false});
-  }
-  switch (c.kind) {
-    case K::kStep:
-      c.step_time_s = w.number("step_time_s", non_negative());
-      c.step_to_mps = w.number("step_to_mps", speed);
-      break;
-    case K::kRamp:
-      c.ramp_start_s = w.number("ramp_start_s", non_negative());
-      c.ramp_end_s = w.number("ramp_end_s", Range{c.ramp_start_s, 1e9, true, false});
-      c.ramp_to_mps = w.number("ramp_to_mps", speed);
-      break;
-    case K::kSine:
-      c.sine_amplitude_mps = w.number("sine_amplitude_mps", Range{0.0, c.mean_mps});
-      c.sine_frequency_hz = w.number("sine_frequency_hz", positive());
-      break;
-    case K::kKaimal: {
-      const std::string cls = w.choice("turbulence_class", {"A", "B", "C"}, "A");
-      c.turbulence_class = cls[0];
-      c.turbulence_intensity = w.number("turbulence_intensity", Range{0.0, 1.0}, 0.0);
-      c.hub_height_m = w.number("hub_height_m", positive(), 30.0);
-      c.sample_s = w.number("sample_s", Range{1e-3, 1.0}, 0.05);
-      c.seed = static_cast<std::uint64_t>(w.integer("seed", 0, 2147483647L, 1));
-      break;
+  need("mean_mps", !from_file);
+  c.mean_mps = w.number("mean_mps", Range{0.0, 100.0, true, false}, c.mean_mps);
+  need("step_time_s", c.kind == K::kStep);
+  need("step_to_mps", c.kind == K::kStep);
+  c.step_time_s = w.number("step_time_s", non_negative(), c.step_time_s);
+  c.step_to_mps = w.number("step_to_mps", speed, c.step_to_mps);
+  for (const char* k : {"ramp_start_s", "ramp_end_s", "ramp_to_mps"}) need(k, c.kind == K::kRamp);
+  c.ramp_start_s = w.number("ramp_start_s", non_negative(), c.ramp_start_s);
+  c.ramp_end_s = w.number("ramp_end_s", Range{c.ramp_start_s, 1e9, true, false}, c.ramp_end_s);
+  c.ramp_to_mps = w.number("ramp_to_mps", speed, c.ramp_to_mps);
+  need("sine_amplitude_mps", c.kind == K::kSine);
+  need("sine_frequency_hz", c.kind == K::kSine);
+  c.sine_amplitude_mps = w.number("sine_amplitude_mps", speed, c.sine_amplitude_mps);
+  c.sine_frequency_hz = w.number("sine_frequency_hz", positive(), c.sine_frequency_hz);
+  c.turbulence_class = w.choice("turbulence_class", {"A", "B", "C"}, "A")[0];
+  c.turbulence_intensity = w.number("turbulence_intensity", Range{0.0, 1.0}, 0.0);
+  c.hub_height_m = w.number("hub_height_m", positive(), 30.0);
+  c.sample_s = w.number("sample_s", Range{1e-3, 1.0}, 0.05);
+  c.seed = static_cast<std::uint64_t>(w.integer("seed", 0, 2147483647L, 1));
+  need("file", from_file);
+  if (from_file) {
+    c.file = w.path_value("file");
+    try {
+      model::Wind::build(c, duration_s);
+    } catch (const std::runtime_error& e) {
+      w.fail("file", std::string("a wind file covering the run (") + e.what() + ")");
     }
-    case K::kOpenFast:
-    case K::kCsv:
-      c.file = w.path_value("file");
-      try {
-        model::Wind::build(c, duration_s);
-      } catch (const std::runtime_error& e) {
-        w.fail("file", std::string("a wind file covering the run (") + e.what() + ")");
-      }
-      break;
-    case K::kConstant:
-      break;
+  } else {
+    w.string("file", "");
   }
   w.finish();
   return c;

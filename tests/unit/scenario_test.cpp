@@ -1,0 +1,151 @@
+#include "wtsim/config/scenario.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "wtsim/config/yaml_reader.hpp"
+
+namespace wtsim::config {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+
+class TempDir {
+ public:
+  TempDir() : path_(fs::temp_directory_path() / ("wtsim-scn-" + std::to_string(::getpid()))) {
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path_ / name) << text;
+    return (path_ / name).string();
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+constexpr const char* kMinimal = R"(duration_s: 10
+bench:
+  period_s: 0.04
+  inertia_kgm2: 0.72
+  delay: {k0: 4, lambda: 0.5}
+compensation:
+  strategy: suppressor
+  multiple: 10
+input:
+  type: torque_sine
+  frequency_hz: 1.0
+  amplitude_nm: 2.0
+)";
+
+std::string error_of(const std::string& path, const std::vector<std::string>& sets = {}) {
+  try {
+    load_scenario(path, sets);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Scenario, Table1LoadsAsThePaperSays) {
+  const Scenario s = load_scenario(kTable1);
+  EXPECT_EQ(s.controller.design.period_s, 0.04);
+  EXPECT_EQ(s.controller.design.shaft_inertia_kgm2, 0.72);
+  EXPECT_EQ(s.controller.design.delay_cycles, 4);
+  EXPECT_EQ(s.controller.design.delay_fraction, 0.5);
+  EXPECT_EQ(s.wind.kind, model::WindConfig::Kind::kKaimal);
+  EXPECT_EQ(s.controller.input, control::ControllerConfig::Input::kWind);
+  EXPECT_EQ(s.turbine.name, "small-52kw");
+}
+
+TEST(Scenario, EveryDocumentedKeyIsSettable) {
+  const Scenario s =
+      load_scenario(kTable1, {"bench.period_s=0.02", "bench.inertia_kgm2=1.5", "bench.delay.k0=2",
+                              "bench.delay.lambda=0.25", "compensation.strategy=corrector",
+                              "compensation.multiple=3", "duration_s=20", "input.type=torque_sine",
+                              "input.frequency_hz=2", "input.amplitude_nm=3", "wind.type=constant",
+                              "wind.mean_mps=9", "wind.seed=4"});
+  const auto& d = s.controller.design;
+  EXPECT_EQ(d.period_s, 0.02);
+  EXPECT_EQ(d.shaft_inertia_kgm2, 1.5);
+  EXPECT_EQ(d.delay_cycles, 2);
+  EXPECT_EQ(d.delay_fraction, 0.25);
+  EXPECT_EQ(s.controller.strategy, control::StrategyKind::kCorrector);
+  EXPECT_EQ(d.multiple, 3.0);
+  EXPECT_EQ(s.duration_s, 20.0);
+  EXPECT_EQ(s.controller.sine_frequency_hz, 2.0);
+  EXPECT_EQ(s.controller.sine_amplitude_nm, 3.0);
+  EXPECT_EQ(s.wind.mean_mps, 9.0);
+}
+
+TEST(Scenario, ErrorsNameFileLineColumnAndKey) {
+  TempDir dir;
+  std::string text = kMinimal;
+  const auto bad_type =
+      dir.write("a.yaml", std::string(text).replace(text.find("0.72"), 4, "heavy"));
+  const std::string e1 = error_of(bad_type);
+  EXPECT_THAT(e1, HasSubstr("a.yaml:4:17: key 'bench.inertia_kgm2': found 'heavy'"));
+  EXPECT_THAT(e1, HasSubstr("expected a number > 0"));
+
+  const auto unknown = dir.write("b.yaml", text + "bnech: {}\n");
+  EXPECT_THAT(error_of(unknown), HasSubstr("b.yaml:13:1: unknown key 'bnech'"));
+  const auto nested = dir.write(
+      "c.yaml", std::string(text).replace(text.find("bench:\n"), 7, "bench:\n  peroid_s: 1\n"));
+  EXPECT_THAT(error_of(nested), HasSubstr("unknown key 'bench.peroid_s'"));
+
+  const auto missing =
+      dir.write("d.yaml", std::string(text).replace(text.find("  multiple: 10\n"), 15, ""));
+  EXPECT_THAT(error_of(missing), HasSubstr("key 'compensation.multiple': found nothing"));
+  EXPECT_THAT(error_of(missing), HasSubstr("required"));
+
+  const auto nan = dir.write("e.yaml", std::string(text).replace(text.find("0.72"), 4, ".nan"));
+  EXPECT_THAT(error_of(nan), HasSubstr("found '.nan'"));
+  const auto huge = dir.write("f.yaml", std::string(text).replace(text.find("0.72"), 4, "1e400"));
+  EXPECT_THAT(error_of(huge), HasSubstr("found '1e400'"));
+  const auto lambda =
+      dir.write("g.yaml", std::string(text).replace(text.find("lambda: 0.5"), 11, "lambda: 1"));
+  EXPECT_THAT(error_of(lambda),
+              HasSubstr("key 'bench.delay.lambda': found '1', expected a number in [0, 1)"));
+  const auto strat =
+      dir.write("h.yaml", std::string(text).replace(text.find("suppressor"), 10, "supressor"));
+  EXPECT_THAT(error_of(strat),
+              HasSubstr("expected one of none, conventional, corrector, suppressor"));
+
+  EXPECT_THAT(error_of(dir.write("empty.yaml", "")), HasSubstr("empty.yaml: is empty"));
+  EXPECT_THAT(error_of(dir.write("list.yaml", "- 1\n")), HasSubstr("expected a mapping"));
+  EXPECT_THAT(error_of(dir.write("broken.yaml", "a: [1, 2\n")), HasSubstr("malformed YAML"));
+  EXPECT_THAT(error_of(dir.path().string()), HasSubstr("is a directory"));
+  EXPECT_THAT(error_of((dir.path() / "nope.yaml").string()), HasSubstr("no such file"));
+}
+
+TEST(Scenario, OverrideErrorsNameTheSetFlag) {
+  EXPECT_THAT(error_of(kTable1, {"bench.delay.k0=-1"}),
+              HasSubstr("--set bench.delay.k0=-1: key 'bench.delay.k0': found '-1'"));
+  EXPECT_THAT(error_of(kTable1, {"bench.typo=1"}),
+              HasSubstr("--set bench.typo=1: unknown key 'bench.typo'"));
+  EXPECT_THAT(error_of(kTable1, {"no-equals"}), HasSubstr("expected key.path=value"));
+  EXPECT_THAT(error_of(kTable1, {"duration_s.x=1"}), HasSubstr("is not a mapping"));
+}
+
+TEST(Scenario, WindFileMustCoverTheRun) {
+  TempDir dir;
+  const auto csv = dir.write("w.csv", "time_s,speed_mps\n0,8\n5,9\n");
+  const auto scn =
+      dir.write("s.yaml", std::string(kMinimal).replace(
+                              std::string(kMinimal).find("type: torque_sine"), 17, "type: wind") +
+                              "turbine: " + kTable1.substr(0, kTable1.rfind('/')) +
+                              "/../turbines/small-52kw.yaml\nwind: {type: csv, file: w.csv}\n");
+  EXPECT_THAT(error_of(scn), HasSubstr("key 'wind.file'"));
+  EXPECT_THAT(error_of(scn), HasSubstr("ends at t = 5"));
+}
+
+}  // namespace
+}  // namespace wtsim::config

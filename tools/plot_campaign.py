@@ -81,7 +81,29 @@ def plot_wind_group(group, runs, root, out):
         save(fig, out, f"{group}_wind.png")
 
 
-def plot_sine_group(group, runs, out):
+def plot_sine_group(group, runs, root, out):
+    # The deviation component in time, a few multiples per strategy (the paper's Fig. 4).
+    shown = [2, 5, 10, 20]
+    strategies = sorted({r["strategy"] for r in runs})
+    fig, axes = plt.subplots(len(strategies), 1, figsize=(8, 2.6 * len(strategies)), squeeze=False)
+    for ax, s in zip(axes[:, 0], strategies):
+        for r in sorted(runs, key=lambda r: r["multiple"]):
+            if r["strategy"] != s or r["multiple"] not in shown or not r["metrics"]["stable"]:
+                continue
+            d = read_telemetry(os.path.join(root, r["telemetry"]))
+            t = d["time_s"]
+            lo = t[-1] - 2.0
+            idx = [i for i, x in enumerate(t) if x >= lo]
+            ax.plot([t[i] for i in idx],
+                    [d["accel_radps2"][i] - d["ref_aligned_accel_radps2"][i] for i in idx],
+                    lw=1.0, label=f"M = {r['multiple']:g}")
+        ax.set_title(f"{group}: deviation from the delayed real turbine, {s}")
+        ax.set_ylabel("a − a_ref (rad/s²)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s)")
+    save(fig, out, f"{group}_deviation_time.png")
+
     fig, ax = plt.subplots(figsize=(7, 4))
     for s in sorted({r["strategy"] for r in runs}):
         pts = sorted(
@@ -114,7 +136,7 @@ def main():
         groups.setdefault(r["group"], []).append(r)
     for g, runs in groups.items():
         if all(r["input"] == "torque_sine" for r in runs):
-            plot_sine_group(g, runs, out)
+            plot_sine_group(g, runs, root, out)
         elif any(r["metrics"]["stable"] for r in runs):
             plot_wind_group(g, [r for r in runs if r["input"] == "wind"], root, out)
 

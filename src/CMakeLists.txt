@@ -17,6 +17,10 @@ add_library(wtsim_core STATIC
   sim/metrics.cpp
   sim/offline_bench.cpp
   campaign/campaign.cpp
+  can/codec.cpp
+  can/transport.cpp
+  can/socketcan.cpp
+  control/controller_node.cpp
 )
 target_include_directories(wtsim_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(wtsim_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json

@@ -21,6 +21,7 @@ groups:
   - name: fig4
     set:
       duration_s: 60
+      bench.bus: ideal         # the algorithm alone, without the CAN codec's quantization
       input: {type: torque_sine, frequency_hz: 1.0, amplitude_nm: 1.0}
     matrix:
       compensation.strategy: [corrector, suppressor]

@@ -7,6 +7,7 @@ bench:
   inertia_kgm2: 0.72      # J_s
   viscous_friction_nms: 0.0
   substep_s: 0.001        # shaft integration sub-step of the emulator
+  bus: can                # frames through the CAN codec (can) or messages as they are (ideal)
   delay:
     k0: 4                 # integer part of the command delay, cycles
     lambda: 0.5           # fractional part

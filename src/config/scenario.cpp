@@ -143,6 +143,7 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   d.shaft_inertia_kgm2 = bench.number("inertia_kgm2", positive());
   s.viscous_friction_nms = bench.number("viscous_friction_nms", non_negative(), 0.0);
   s.substep_s = bench.number("substep_s", Range{1e-6, d.period_s}, 1e-3);
+  s.bus_codec = bench.choice("bus", {"can", "ideal"}, "can") == "can";
   if (bench.has("initial_speed_radps")) {
     s.initial_speed_radps = bench.number("initial_speed_radps", Range{-1e4, 1e4});
   } else {
@@ -208,6 +209,41 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     m->finish();
   }
   s.settle_s = std::min(s.settle_s, 0.5 * s.duration_s);
+  if (auto can = doc.optional_map("can")) {
+    s.can.drive_node = static_cast<std::uint8_t>(can->integer("drive_node", 1, 127, 1));
+    s.can.controller_node = static_cast<std::uint8_t>(can->integer("controller_node", 1, 127, 16));
+    s.can.sync_id = static_cast<std::uint32_t>(can->integer("sync_id", 1, 0x7FF, 0x080));
+    try {
+      can::validate(s.can);
+    } catch (const std::invalid_argument& e) {
+      can->fail("drive_node", std::string("a consistent CAN configuration (") + e.what() + ")");
+    }
+    can->finish();
+  }
+  if (auto e = doc.optional_map("emulator")) {
+    s.emulator.watchdog_cycles = e->integer("watchdog_cycles", 0, 100000, 5);
+    s.emulator.watchdog_ramp_s = e->number("watchdog_ramp_s", non_negative(), 0.2);
+    s.emulator.torque_limit_nm =
+        e->number("torque_limit_nm", Range{0.0, can::kTorqueMax, true, false}, 800.0);
+    if (auto f = e->optional_map("faults")) {
+      s.emulator.faults.drop_feedback_fraction =
+          f->number("drop_feedback_fraction", Range{0.0, 1.0}, 0.0);
+      s.emulator.faults.delay_jitter_s = f->number("delay_jitter_s", Range{0.0, d.period_s}, 0.0);
+      s.emulator.faults.freeze_speed_at_s = f->number("freeze_speed_at_s", Range{}, -1.0);
+      s.emulator.faults.seed = static_cast<std::uint64_t>(f->integer("seed", 0, 2147483647L, 1));
+      f->finish();
+    }
+    e->finish();
+  }
+  if (auto r = doc.optional_map("realtime")) {
+    s.realtime.priority = r->integer("priority", 1, 99, 80);
+    s.realtime.cpu = r->integer("cpu", -1, 1023, -1);
+    s.realtime.feedback_timeout_s =
+        r->number("feedback_timeout_s", Range{0.0, d.period_s, true, true}, 0.01);
+    s.realtime.max_consecutive_overruns = r->integer("max_consecutive_overruns", 1, 100000, 5);
+    s.realtime.telemetry_ring = r->integer("telemetry_ring", 16, 1 << 20, 4096);
+    r->finish();
+  }
   if (auto l = doc.optional_map("limits")) {
     s.divergence_speed_radps = l->number("divergence_speed_radps", positive(), 1000.0);
     l->finish();
@@ -219,6 +255,30 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     throw ConfigError(path + ": " + e.what());
   }
   return s;
+}
+
+OperatingPoint initial_operating_point(const Scenario& s) {
+  const bool wind_input = s.controller.input == control::ControllerConfig::Input::kWind;
+  if (!wind_input) {
+    return {s.initial_speed_radps.value_or(0.0), 0.0};
+  }
+  const model::Turbine turbine(s.turbine);
+  const model::Wind wind = model::Wind::build(s.wind, s.duration_s);
+  const double w0 = s.initial_speed_radps.value_or(turbine.optimal_shaft_speed(wind.speed(0.0)));
+  return {w0, turbine.delta_torque(wind.speed(0.0), w0, 0.0)};
+}
+
+emulator::EmulatorConfig emulator_config(const Scenario& s, const OperatingPoint& op) {
+  emulator::EmulatorConfig e = s.emulator;
+  const model::CompensationDesign& d = s.controller.design;
+  e.period_s = d.period_s;
+  e.inertia_kgm2 = d.shaft_inertia_kgm2;
+  e.viscous_friction_nms = s.viscous_friction_nms;
+  e.delay_s = d.delay_s();
+  e.substep_s = s.substep_s;
+  e.initial_speed_radps = op.speed_radps;
+  e.initial_torque_nm = op.torque_nm;  // the steady state: the command held before t = 0
+  return e;
 }
 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {

@@ -83,6 +83,7 @@ nlohmann::json metrics_json(const Metrics& m) {
   nlohmann::json j;
   j["stable"] = m.stable;
   j["diverged_at_s"] = m.stable ? nlohmann::json(nullptr) : nlohmann::json(m.diverged_at_s);
+  j["stop_reason"] = m.stable ? nlohmann::json(nullptr) : nlohmann::json(m.stop_reason);
   j["cycles"] = m.cycles;
   j["acc_dev_rms"] = m.acc_dev_rms;
   j["acc_dev_peak"] = m.acc_dev_peak;

@@ -5,12 +5,12 @@
 #include <optional>
 
 #include "wtsim/can/in_process_bus.hpp"
+#include "wtsim/control/controller_node.hpp"
 #include "wtsim/emulator/emulator_core.hpp"
+#include "wtsim/emulator/emulator_node.hpp"
 #include "wtsim/model/reference_turbine.hpp"
 
 namespace wtsim::sim {
-
-using Dir = can::InProcessBus::Direction;
 
 RunResult run_offline(const config::Scenario& s) {
   const control::ControllerConfig& cc = s.controller;
@@ -28,20 +28,22 @@ RunResult run_offline(const config::Scenario& s) {
   control::ControllerCore controller(cc, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr);
 
   RunResult r;
-  const double w0 = s.initial_speed_radps.value_or(
-      wind_input ? turbine->optimal_shaft_speed(wind->speed(0.0)) : 0.0);
+  const config::OperatingPoint op = config::initial_operating_point(s);
+  const double w0 = op.speed_radps;
+  const double u0 = op.torque_nm;
   r.initial_speed_radps = w0;
-  const double u0 = controller.delta_torque(0.0, w0);
   controller.reset(0.0, w0);
+  emulator::EmulatorCore emu(config::emulator_config(s, op));
 
-  emulator::EmulatorConfig ec;
-  ec.inertia_kgm2 = d.shaft_inertia_kgm2;
-  ec.viscous_friction_nms = s.viscous_friction_nms;
-  ec.delay_s = d.delay_s();
-  ec.substep_s = s.substep_s;
-  ec.initial_speed_radps = w0;
-  ec.initial_torque_nm = u0;  // the steady state: the command held before t = 0
-  emulator::EmulatorCore emu(ec);
+  // The bus: through the CAN codec, or ideal.
+  can::InProcessMessageBus ideal;
+  can::InProcessFrameBus frames;
+  const can::Codec codec(s.can);
+  can::FrameLink ctl_frames(frames.controller(), codec), drv_frames(frames.drive(), codec);
+  can::Link& ctl_link = s.bus_codec ? static_cast<can::Link&>(ctl_frames) : ideal.controller();
+  can::Link& drv_link = s.bus_codec ? static_cast<can::Link&>(drv_frames) : ideal.drive();
+  control::ControllerNode node(controller, ctl_link, w0);
+  emulator::EmulatorNode drive(emu, drv_link);
 
   // References.
   const double jt = d.target_inertia_kgm2();
@@ -55,34 +57,21 @@ RunResult run_offline(const config::Scenario& s) {
     lin_aligned.emplace(jt, 0.0, period, w0, u0);
   }
 
-  can::InProcessBus bus;
   Telemetry& tel = r.telemetry;
   tel.records.reserve(cycles);
   for (auto* v : {&tel.ref_speed, &tel.ref_accel, &tel.ref_aligned_speed, &tel.ref_aligned_accel}) {
     v->reserve(cycles);
   }
   double prev_raw = w0, prev_aligned = w0;
-  std::uint8_t counter = 0;
   for (std::size_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
-    // The conversation of one cycle.
-    bus.send(Dir::kToDrive, can::SyncMsg{counter}, t);
+    // One cycle of the conversation, in virtual time: nothing waits, every message is there.
     emu.advance_to(t);
-    while (auto m = bus.receive(Dir::kToDrive, t)) {
-      if (const auto* sync = std::get_if<can::SyncMsg>(&*m)) {
-        bus.send(Dir::kToController, emu.on_sync(*sync, t), t);
-      }
-    }
+    node.begin_cycle(t);
+    drive.pump(0, [t] { return t; });
     control::ControlRecord rec;
-    while (auto m = bus.receive(Dir::kToController, t)) {
-      if (const auto* fb = std::get_if<can::FeedbackMsg>(&*m)) {
-        bus.send(Dir::kToDrive, controller.step(*fb, t, rec), t);
-      }
-    }
-    while (auto m = bus.receive(Dir::kToDrive, t)) {
-      if (const auto* cmd = std::get_if<can::CommandMsg>(&*m)) emu.on_command(*cmd, t);
-    }
-    counter = static_cast<std::uint8_t>(counter + 1);
+    node.complete_cycle(t, 0, rec);
+    drive.pump(0, [t] { return t; });
 
     // References at t_k.
     double w_raw, w_aligned;
@@ -107,10 +96,20 @@ RunResult run_offline(const config::Scenario& s) {
     prev_aligned = w_aligned;
     tel.records.push_back(rec);
 
-    if (!std::isfinite(rec.speed_radps) || !std::isfinite(rec.command_nm) ||
-        std::abs(rec.speed_radps) > s.divergence_speed_radps) {
+    // Divergence: the speed runs away, or the command leaves what the drive accepts (it would
+    // refuse it and, on a real bench, trip).
+    const double cmd_limit = s.emulator.torque_limit_nm;
+    const char* reason = nullptr;
+    if (!std::isfinite(rec.speed_radps) || std::abs(rec.speed_radps) > s.divergence_speed_radps) {
+      reason = "speed beyond limits.divergence_speed_radps";
+    } else if (!std::isfinite(rec.command_nm) || std::abs(rec.drive_torque_nm) > cmd_limit ||
+               std::abs(rec.generator_torque_nm) > cmd_limit) {
+      reason = "torque command beyond emulator.torque_limit_nm";
+    }
+    if (reason != nullptr) {
       r.metrics.stable = false;
       r.metrics.diverged_at_s = t;
+      r.metrics.stop_reason = reason;
       break;
     }
   }
@@ -124,6 +123,7 @@ RunResult run_offline(const config::Scenario& s) {
   }
   const bool stable = r.metrics.stable;
   const double diverged = r.metrics.diverged_at_s;
+  const std::string reason = r.metrics.stop_reason;
   MetricInputs in{period,
                   static_cast<std::size_t>(s.settle_s / period),
                   s.hf_cutoff_hz,
@@ -136,6 +136,7 @@ RunResult run_offline(const config::Scenario& s) {
   r.metrics = compute_metrics(in);
   r.metrics.stable = stable;
   r.metrics.diverged_at_s = diverged;
+  r.metrics.stop_reason = reason;
   return r;
 }
 

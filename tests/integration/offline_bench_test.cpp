@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <string>
+#include <tuple>
 
 #include "wtsim/control/analysis.hpp"
 
@@ -16,8 +17,8 @@ const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/t
 
 config::Scenario sine(const std::string& strategy, double m) {
   return config::load_scenario(
-      kTable1, {"input.type=torque_sine", "input.frequency_hz=1.0", "input.amplitude_nm=1.0",
-                "duration_s=40", "compensation.strategy=" + strategy,
+      kTable1, {"bench.bus=ideal", "input.type=torque_sine", "input.frequency_hz=1.0",
+                "input.amplitude_nm=1.0", "duration_s=40", "compensation.strategy=" + strategy,
                 "compensation.multiple=" + std::to_string(m)});
 }
 
@@ -89,12 +90,18 @@ TEST(OfflineBench, ConventionalDivergesAtM25AndStopsEarly) {
 }
 
 TEST(OfflineBench, StartsInSteadyStateAtTheMpptPoint) {
-  const RunResult r = run_offline(
-      config::load_scenario(kTable1, {"wind.type=constant", "wind.mean_mps=8", "duration_s=20"}));
-  ASSERT_TRUE(r.metrics.stable);
-  for (const auto& rec : r.telemetry.records) {
-    EXPECT_NEAR(rec.speed_radps, r.initial_speed_radps, 1e-6);
-    EXPECT_NEAR(rec.command_nm, 0.0, 1e-6);
+  // Ideal bus: exact; through the codec: within its quantization (1e-6 rad/s speed, 1e-4 N m
+  // torque) times the loop's gains.
+  for (const auto& [bus, speed_tol, torque_tol] :
+       {std::tuple{"ideal", 1e-9, 1e-9}, std::tuple{"can", 1e-5, 1e-3}}) {
+    const RunResult r = run_offline(
+        config::load_scenario(kTable1, {"wind.type=constant", "wind.mean_mps=8", "duration_s=20",
+                                        std::string("bench.bus=") + bus}));
+    ASSERT_TRUE(r.metrics.stable);
+    for (const auto& rec : r.telemetry.records) {
+      ASSERT_NEAR(rec.speed_radps, r.initial_speed_radps, speed_tol) << bus;
+      ASSERT_NEAR(rec.command_nm, 0.0, torque_tol) << bus;
+    }
   }
 }
 

@@ -1,60 +1,107 @@
 #pragma once
-// The offline harness's bus: two bounded queues (controller -> drive, drive -> controller)
-// carrying messages with a delivery time. An honest, separate transport: no kernel, no
-// SocketCAN. Real-time safe (fixed capacity, no allocation).
+// The offline harness's bus: two endpoints joined by bounded queues, one per direction. An
+// honest, separate transport (no kernel, no SocketCAN): a frame or message sent by one endpoint
+// is at once receivable by the other. receive() never waits (virtual time does not pass while
+// waiting): it returns kTimeout when nothing is queued. Real-time safe.
+//
+//   InProcessBus<Frame>   endpoints are Transports (with the codec on top: FrameLink)
+//   InProcessBus<Message> endpoints are Links (ideal: no quantization)
 
 #include <array>
 #include <cstddef>
-#include <optional>
-#include <variant>
 
-#include "wtsim/can/messages.hpp"
+#include "wtsim/can/transport.hpp"
 
 namespace wtsim::can {
 
-using Message = std::variant<SyncMsg, CommandMsg, FeedbackMsg>;
-
-class InProcessBus {
+template <typename T>
+class BoundedQueue {
  public:
-  enum class Direction { kToDrive, kToController };
-  static constexpr std::size_t kCapacity = 32;
-
-  // False (message dropped, counted) when that direction's queue is full.
-  bool send(Direction d, const Message& m, double deliver_at_s) noexcept {
-    Queue& q = queues_[static_cast<std::size_t>(d)];
-    if (q.size == kCapacity) {
-      ++q.dropped;
-      return false;
-    }
-    q.items[(q.head + q.size) % kCapacity] = {m, deliver_at_s};
-    ++q.size;
+  static constexpr std::size_t kCapacity = 64;
+  bool push(const T& v) noexcept {
+    if (size_ == kCapacity) return false;
+    items_[(head_ + size_) % kCapacity] = v;
+    ++size_;
     return true;
   }
-  // The oldest message due by now_s, in send order.
-  std::optional<Message> receive(Direction d, double now_s) noexcept {
-    Queue& q = queues_[static_cast<std::size_t>(d)];
-    if (q.size == 0 || q.items[q.head].at > now_s) return std::nullopt;
-    const Message m = q.items[q.head].m;
-    q.head = (q.head + 1) % kCapacity;
-    --q.size;
-    return m;
-  }
-  std::size_t dropped(Direction d) const noexcept {
-    return queues_[static_cast<std::size_t>(d)].dropped;
+  bool pop(T& v) noexcept {
+    if (size_ == 0) return false;
+    v = items_[head_];
+    head_ = (head_ + 1) % kCapacity;
+    --size_;
+    return true;
   }
 
  private:
-  struct Item {
-    Message m;
-    double at;
-  };
-  struct Queue {
-    std::array<Item, kCapacity> items{};
-    std::size_t head = 0;
-    std::size_t size = 0;
-    std::size_t dropped = 0;
-  };
-  std::array<Queue, 2> queues_{};
+  std::array<T, kCapacity> items_{};
+  std::size_t head_ = 0;
+  std::size_t size_ = 0;
 };
+
+// One side of an in-process bus carrying T (Frame or Message).
+template <typename T>
+class InProcessSide {
+ public:
+  InProcessSide(BoundedQueue<T>& in, BoundedQueue<T>& out) : in_(in), out_(out) {}
+  SendStatus push(const T& v) noexcept {
+    if (!out_.push(v)) {
+      ++stats_.send_buffer_full;
+      return SendStatus::kBufferFull;
+    }
+    ++stats_.sent;
+    return SendStatus::kOk;
+  }
+  RecvStatus take(T& v) noexcept {
+    if (!in_.pop(v)) return RecvStatus::kTimeout;
+    ++stats_.received;
+    return RecvStatus::kMessage;
+  }
+  BusStats stats_;
+
+ private:
+  BoundedQueue<T>& in_;
+  BoundedQueue<T>& out_;
+};
+
+class InProcessFrameEndpoint final : public Transport {
+ public:
+  InProcessFrameEndpoint(BoundedQueue<Frame>& in, BoundedQueue<Frame>& out) : side_(in, out) {}
+  SendStatus send(const Frame& f) noexcept override { return side_.push(f); }
+  RecvStatus receive(Frame& f, std::int64_t, std::int64_t& rx) noexcept override {
+    rx = 0;
+    return side_.take(f);
+  }
+  BusStats& stats() noexcept override { return side_.stats_; }
+
+ private:
+  InProcessSide<Frame> side_;
+};
+
+class InProcessMessageEndpoint final : public Link {
+ public:
+  InProcessMessageEndpoint(BoundedQueue<Message>& in, BoundedQueue<Message>& out)
+      : side_(in, out) {}
+  SendStatus send(const Message& m) noexcept override { return side_.push(m); }
+  RecvStatus receive(Message& m, std::int64_t) noexcept override { return side_.take(m); }
+  BusStats& stats() noexcept override { return side_.stats_; }
+
+ private:
+  InProcessSide<Message> side_;
+};
+
+template <typename T, typename EndpointT>
+class InProcessBusOf {
+ public:
+  EndpointT& controller() { return controller_; }
+  EndpointT& drive() { return drive_; }
+
+ private:
+  BoundedQueue<T> to_controller_, to_drive_;
+  EndpointT controller_{to_controller_, to_drive_};
+  EndpointT drive_{to_drive_, to_controller_};
+};
+
+using InProcessFrameBus = InProcessBusOf<Frame, InProcessFrameEndpoint>;
+using InProcessMessageBus = InProcessBusOf<Message, InProcessMessageEndpoint>;
 
 }  // namespace wtsim::can

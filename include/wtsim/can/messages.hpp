@@ -4,6 +4,7 @@
 // frames; the offline harness passes them as they are.
 
 #include <cstdint>
+#include <variant>
 
 namespace wtsim::can {
 
@@ -33,5 +34,15 @@ struct FeedbackMsg {
   std::uint8_t status = 0;
   std::uint8_t counter = 0;  // the SYNC counter it answers
 };
+
+struct HeartbeatMsg {
+  std::uint8_t node = 0;
+  std::uint8_t state = 0;
+};
+inline constexpr std::uint8_t kNmtOperational = 0x05;
+inline constexpr std::uint8_t kNmtPreOperational = 0x7F;
+inline constexpr std::uint8_t kNmtStopped = 0x04;
+
+using Message = std::variant<SyncMsg, CommandMsg, FeedbackMsg, HeartbeatMsg>;
 
 }  // namespace wtsim::can

@@ -9,7 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "wtsim/can/codec.hpp"
 #include "wtsim/control/controller_core.hpp"
+#include "wtsim/emulator/emulator_core.hpp"
 #include "wtsim/model/turbine.hpp"
 #include "wtsim/model/wind.hpp"
 
@@ -29,7 +31,29 @@ struct Scenario {
   double settle_s = 5.0;
   double hf_cutoff_hz = 1.0;
   double divergence_speed_radps = 1000.0;
+  // The offline bus: true runs every frame through the CAN codec (its quantization included),
+  // false passes messages as they are (the algorithm alone).
+  bool bus_codec = true;
+  can::CodecConfig can;
+  emulator::EmulatorConfig emulator;  // watchdog, limits, faults (mechanics from bench)
+  struct Realtime {
+    int priority = 80;                 // SCHED_FIFO priority
+    int cpu = -1;                      // CPU to pin the cyclic thread to; -1: none
+    double feedback_timeout_s = 0.01;  // how long a cycle waits for its feedback
+    int max_consecutive_overruns = 5;  // then the controller trips and stops
+    int telemetry_ring = 4096;         // records buffered between the RT thread and the writer
+  } realtime;
 };
+
+// The operating point a run starts from: bench.initial_speed_radps, or the MPPT speed at the
+// first wind sample; and the steady-state net torque there.
+struct OperatingPoint {
+  double speed_radps;
+  double torque_nm;
+};
+OperatingPoint initial_operating_point(const Scenario& s);
+// The emulator's configuration for this scenario, starting at op.
+emulator::EmulatorConfig emulator_config(const Scenario& s, const OperatingPoint& op);
 
 // Throws ConfigError (file:line:column: key ...) on any invalid or unknown key.
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets = {});

@@ -60,6 +60,8 @@ class ContinuousPlant {
   // be scheduled in any order; one scheduled in the past takes effect at once. Returns false
   // (and drops the command) when kMaxPending commands are already waiting.
   bool schedule(double apply_time_s, double torque_nm) noexcept;
+  // Drops every command not yet in effect.
+  void clear_pending() noexcept { count_ = 0; }
   // Integrates up to time_s (no-op when time_s <= time()).
   void advance_to(double time_s) noexcept;
 

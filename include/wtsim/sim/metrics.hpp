@@ -1,6 +1,7 @@
 #pragma once
 // Deviation metrics of one run, computed after it (not real-time code).
 
+#include <string>
 #include <vector>
 
 namespace wtsim::sim {
@@ -8,6 +9,7 @@ namespace wtsim::sim {
 struct Metrics {
   bool stable = true;
   double diverged_at_s = -1.0;  // < 0 when stable
+  std::string stop_reason;      // why a diverging run stopped
   double acc_dev_rms = 0.0;     // against the delay-aligned reference
   double acc_dev_peak = 0.0;
   double acc_dev_rms_rel = 0.0;  // over the reference's acceleration RMS

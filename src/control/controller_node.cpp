@@ -1,0 +1,50 @@
+#include "wtsim/control/controller_node.hpp"
+
+namespace wtsim::control {
+
+ControllerNode::ControllerNode(ControllerCore& core, can::Link& link, double initial_speed_radps)
+    : core_(core), link_(link) {
+  last_fb_.speed_radps = initial_speed_radps;
+}
+
+void ControllerNode::begin_cycle(double /*t*/) noexcept {
+  counter_ = can::next_sync_counter(counter_);
+  if (link_.send(can::SyncMsg{counter_}) != can::SendStatus::kOk) ++stats_.send_failures;
+}
+
+bool ControllerNode::complete_cycle(double t, std::int64_t deadline_ns,
+                                    ControlRecord& rec) noexcept {
+  ++stats_.cycles;
+  bool got = false;
+  can::Message m;
+  while (!got) {
+    const can::RecvStatus st = link_.receive(m, deadline_ns);
+    if (st == can::RecvStatus::kDown) ++stats_.bus_down;
+    if (st != can::RecvStatus::kMessage) break;
+    if (const auto* fb = std::get_if<can::FeedbackMsg>(&m)) {
+      if (fb->counter == counter_) {
+        last_fb_ = *fb;
+        got = true;
+      } else {
+        ++stats_.feedback_stale;
+      }
+    } else if (std::get_if<can::HeartbeatMsg>(&m)) {
+      ++stats_.heartbeats_seen;
+    }
+  }
+  if (!got) ++stats_.feedback_missing;
+  if (last_fb_.status & can::kStatusFault) ++stats_.drive_faulted_cycles;
+  can::FeedbackMsg fb = last_fb_;
+  fb.counter = counter_;
+  last_cmd_ = core_.step(fb, t, rec);
+  if (link_.send(last_cmd_) != can::SendStatus::kOk) ++stats_.send_failures;
+  return got;
+}
+
+void ControllerNode::send_stop() noexcept {
+  counter_ = can::next_sync_counter(counter_);
+  link_.send(can::SyncMsg{counter_});
+  link_.send(can::CommandMsg{0.0, 0.0, 0, counter_});
+}
+
+}  // namespace wtsim::control

@@ -14,6 +14,9 @@ add_executable(wtsim_unit_tests
   unit/aero_test.cpp
   unit/wind_test.cpp
   unit/scenario_test.cpp
+  unit/codec_test.cpp
+  unit/bus_test.cpp
+  unit/emulator_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_core wtsim_test_support GTest::gmock
@@ -25,9 +28,10 @@ add_executable(wtsim_integration_tests
   integration/simulate_cli_test.cpp
   integration/offline_bench_test.cpp
   integration/campaign_test.cpp
+  integration/cycle_test.cpp
 )
-target_link_libraries(wtsim_integration_tests PRIVATE wtsim_core GTest::gmock GTest::gtest_main
-                      nlohmann_json::nlohmann_json)
+target_link_libraries(wtsim_integration_tests PRIVATE wtsim_core wtsim_test_support GTest::gmock
+                      GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(wtsim_integration_tests PRIVATE
   WTSIM_BIN="$<TARGET_FILE:wtsim>" WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(wtsim_integration_tests wtsim)

@@ -21,6 +21,7 @@ add_library(wtsim_core STATIC
   can/transport.cpp
   can/socketcan.cpp
   control/controller_node.cpp
+  rt/realtime.cpp
 )
 target_include_directories(wtsim_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(wtsim_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
@@ -36,3 +37,13 @@ target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
 target_link_libraries(wtsim PRIVATE wtsim_core CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS wtsim RUNTIME DESTINATION bin)
+
+add_library(wtsim_rt_apps STATIC apps/rt_support.cpp)
+target_link_libraries(wtsim_rt_apps PUBLIC wtsim_core spdlog::spdlog)
+target_include_directories(wtsim_rt_apps PUBLIC apps)
+
+add_executable(wtsim-controller apps/controller_main.cpp)
+target_link_libraries(wtsim-controller PRIVATE wtsim_rt_apps CLI11::CLI11)
+add_executable(wtsim-emulator apps/emulator_main.cpp)
+target_link_libraries(wtsim-emulator PRIVATE wtsim_rt_apps CLI11::CLI11)
+install(TARGETS wtsim-controller wtsim-emulator RUNTIME DESTINATION bin)

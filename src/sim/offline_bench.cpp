@@ -140,10 +140,21 @@ RunResult run_offline(const config::Scenario& s) {
   return r;
 }
 
-std::string telemetry_csv_header() {
+const char* control_record_csv_header() {
   return "time_s,wind_mps,speed_radps,accel_radps2,aero_torque_nm,generator_torque_nm,"
-         "delta_torque_nm,command_nm,drive_torque_nm,applied_torque_nm,ref_speed_radps,"
-         "ref_accel_radps2,ref_aligned_speed_radps,ref_aligned_accel_radps2\n";
+         "delta_torque_nm,command_nm,drive_torque_nm,applied_torque_nm";
+}
+
+int format_control_record(const control::ControlRecord& r, char* buf, std::size_t size) {
+  return std::snprintf(buf, size, "%.6f,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", r.time_s,
+                       r.wind_mps, r.speed_radps, r.accel_radps2, r.aero_torque_nm,
+                       r.generator_torque_nm, r.delta_torque_nm, r.command_nm, r.drive_torque_nm,
+                       r.applied_torque_nm);
+}
+
+std::string telemetry_csv_header() {
+  return std::string(control_record_csv_header()) +
+         ",ref_speed_radps,ref_accel_radps2,ref_aligned_speed_radps,ref_aligned_accel_radps2\n";
 }
 
 std::string telemetry_csv(const Telemetry& t) {
@@ -151,13 +162,10 @@ std::string telemetry_csv(const Telemetry& t) {
   out.reserve(out.size() + t.records.size() * 200);
   char buf[512];
   for (std::size_t k = 0; k < t.records.size(); ++k) {
-    const auto& r = t.records[k];
-    const int n = std::snprintf(
-        buf, sizeof buf,
-        "%.6f,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.12g,%.9g,%.12g,%.9g\n", r.time_s,
-        r.wind_mps, r.speed_radps, r.accel_radps2, r.aero_torque_nm, r.generator_torque_nm,
-        r.delta_torque_nm, r.command_nm, r.drive_torque_nm, r.applied_torque_nm, t.ref_speed[k],
-        t.ref_accel[k], t.ref_aligned_speed[k], t.ref_aligned_accel[k]);
+    int n = format_control_record(t.records[k], buf, sizeof buf);
+    n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n),
+                       ",%.12g,%.9g,%.12g,%.9g\n", t.ref_speed[k], t.ref_accel[k],
+                       t.ref_aligned_speed[k], t.ref_aligned_accel[k]);
     out.append(buf, static_cast<std::size_t>(n));
   }
   return out;

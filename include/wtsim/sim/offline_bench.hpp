@@ -34,7 +34,13 @@ struct RunResult {
 // Throws std::runtime_error on a scenario that cannot be built (e.g. a wind file too short).
 RunResult run_offline(const config::Scenario& s);
 
-// The columns of the telemetry CSV, time first, units in the names.
+// The columns of one cycle's control record, time first, units in the names: the first columns
+// of every telemetry CSV, offline and real time.
+const char* control_record_csv_header();
+// Appends one record's columns (no newline); returns the characters written.
+int format_control_record(const control::ControlRecord& r, char* buf, std::size_t size);
+
+// The offline telemetry CSV: the control record, then the references.
 std::string telemetry_csv_header();
 std::string telemetry_csv(const Telemetry& t);
 

@@ -1,0 +1,213 @@
+// wtsim-controller: the 40 ms periodic SCHED_FIFO task. Each cycle: SYNC, wait for this cycle's
+// feedback up to realtime.feedback_timeout_s, compute the compensated torque through the
+// configured strategy (the same ControllerCore as the offline bench), send the command.
+//
+// Exit status: 0 after a clean stop (duration reached or SIGINT/SIGTERM: a zero-torque command
+// is sent, telemetry and summary flushed); 2 on bad configuration or missing rights; 3 when it
+// tripped (too many overruns in a row, or feedback missing for realtime.max_missing_feedback
+// cycles in a row), after the same clean stop.
+
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <iostream>
+#include <optional>
+
+#include "rt_support.hpp"
+#include "wtsim/can/socketcan.hpp"
+#include "wtsim/config/scenario.hpp"
+#include "wtsim/control/controller_node.hpp"
+#include "wtsim/io/atomic_file.hpp"
+#include "wtsim/rt/realtime.hpp"
+
+using namespace wtsim;
+
+namespace {
+
+struct Options {
+  std::string config;
+  std::string interface = "vcan0";
+  double duration_s = 0.0;  // 0: the scenario's duration_s
+  std::string summary_json;
+  std::string telemetry;
+  std::string bus_log;
+  bool best_effort = false;
+  int max_missing_feedback = 25;
+};
+
+int run(const Options& o) {
+  const config::Scenario s = config::load_scenario(o.config);
+  const double period = s.controller.design.period_s;
+  const double duration = o.duration_s > 0.0 ? o.duration_s : s.duration_s;
+  const auto cycles = static_cast<std::uint64_t>(std::llround(duration / period)) + 1;
+
+  // Setup: everything allocated, opened and bound before the loop.
+  std::optional<model::Turbine> turbine;
+  std::optional<model::Wind> wind;
+  if (s.controller.input == control::ControllerConfig::Input::kWind) {
+    turbine.emplace(s.turbine);
+    wind.emplace(model::Wind::build(s.wind, std::max(duration, s.duration_s)));
+  }
+  control::ControllerCore core(s.controller, turbine ? &*turbine : nullptr,
+                               wind ? &*wind : nullptr);
+  const config::OperatingPoint op = config::initial_operating_point(s);
+  core.reset(0.0, op.speed_radps);
+  const can::Codec codec(s.can);
+  can::SocketCanTransport socket(o.interface,
+                                 {s.can.feedback_id(), s.can.heartbeat_id(s.can.drive_node)});
+  apps::BackgroundWriter writer(o.telemetry, o.bus_log, o.interface,
+                                static_cast<std::size_t>(s.realtime.telemetry_ring));
+  apps::LoggingTransport logged(socket, writer.frames());
+  can::FrameLink link(logged, codec);
+  control::ControllerNode node(core, link, op.speed_radps);
+  rt::Histogram wake(1e-6, 20000), s2c(1e-6, 40000), compute(1e-7, 20000);  // seconds
+  writer.start();
+  apps::install_stop_signals();
+
+  rt::RtRequest req;
+  req.priority = s.realtime.priority;
+  req.cpu = s.realtime.cpu;
+  req.best_effort = o.best_effort;
+  const rt::RtStatus rts = rt::enter_realtime(req);
+  if (rts.best_effort) spdlog::warn("{}", rts.warning);
+  spdlog::info("wtsim-controller: {} on {}, T = {} s, strategy {}, M = {}, {} cycles", o.config,
+               o.interface, period, control::to_string(s.controller.strategy),
+               s.controller.design.multiple, cycles);
+
+  const auto period_ns = static_cast<std::int64_t>(std::llround(period * 1e9));
+  const auto timeout_ns =
+      static_cast<std::int64_t>(std::llround(s.realtime.feedback_timeout_s * 1e9));
+  rt::PeriodicTimer timer(period_ns);
+  const std::int64_t t0 = rt::monotonic_ns() + period_ns;
+  timer.start(t0);
+  std::string stopped_by = "duration";
+  int exit_code = 0;
+  std::uint64_t missing_in_row = 0, cycle = 0;
+  std::uint8_t heartbeat_div = 0;
+  // ---- the cyclic loop: no allocation, no blocking locks, no file I/O, no formatting ----
+  for (; cycle < cycles; ++cycle) {
+    if (apps::g_stop.load(std::memory_order_relaxed)) {
+      stopped_by = "signal";
+      break;
+    }
+    const std::int64_t latency = timer.wait();
+    const std::int64_t woke = timer.deadline() + latency;
+    const double t = static_cast<double>(timer.deadline() - t0) * 1e-9;
+    node.begin_cycle(t);
+    apps::RtRecord r;
+    r.feedback_ok = node.complete_cycle(t, woke + timeout_ns, r.rec);
+    const std::int64_t sent = rt::monotonic_ns();
+    if (++heartbeat_div >= 25) {
+      heartbeat_div = 0;
+      link.send(can::HeartbeatMsg{s.can.controller_node, can::kNmtOperational});
+    }
+    wake.record(static_cast<double>(latency) * 1e-9);
+    s2c.record(static_cast<double>(sent - woke) * 1e-9);
+    r.wakeup_latency_us = static_cast<double>(latency) * 1e-3;
+    r.sync_to_command_us = static_cast<double>(sent - woke) * 1e-3;
+    r.compute_us = static_cast<double>(rt::monotonic_ns() - woke) * 1e-3;  // busy time
+    writer.telemetry().try_push(r);
+    missing_in_row = r.feedback_ok ? 0 : missing_in_row + 1;
+    if (!r.feedback_ok) {
+      writer.events().try_push(
+          {apps::LogEvent::kFeedbackMissing, cycle, static_cast<double>(missing_in_row)});
+    }
+    if (missing_in_row >= static_cast<std::uint64_t>(o.max_missing_feedback)) {
+      writer.events().try_push({apps::LogEvent::kTrip, cycle, static_cast<double>(missing_in_row)});
+      stopped_by = "feedback_missing";
+      exit_code = 3;
+      ++cycle;
+      break;
+    }
+    compute.record(static_cast<double>(rt::monotonic_ns() - woke) * 1e-9);
+    const std::int64_t skipped = timer.finish_cycle();
+    if (skipped > 0) {
+      writer.events().try_push({apps::LogEvent::kOverrun, cycle, static_cast<double>(skipped)});
+      if (timer.consecutive_overruns() >= s.realtime.max_consecutive_overruns) {
+        stopped_by = "overruns";
+        exit_code = 3;
+        ++cycle;
+        break;
+      }
+    }
+  }
+  // ---- clean stop ----
+  node.send_stop();
+  writer.stop();
+  const control::ControllerNodeStats& ns = node.stats();
+  const can::BusStats& bs = socket.stats();
+  nlohmann::json j;
+  j["program"] = "wtsim-controller";
+  j["config"] = o.config;
+  j["interface"] = o.interface;
+  j["period_s"] = period;
+  j["strategy"] = std::string(control::to_string(s.controller.strategy));
+  j["multiple"] = s.controller.design.multiple;
+  j["cycles"] = ns.cycles;
+  j["cycles_requested"] = cycles;
+  j["stopped_by"] = stopped_by;
+  j["overruns"] = timer.overruns();
+  j["feedback_missing"] = ns.feedback_missing;
+  j["feedback_stale"] = ns.feedback_stale;
+  j["drive_faulted_cycles"] = ns.drive_faulted_cycles;
+  j["frames_rejected"] = bs.rejected;
+  j["send_failures"] = ns.send_failures;
+  j["bus"] = {{"sent", bs.sent},
+              {"received", bs.received},
+              {"send_buffer_full", bs.send_buffer_full},
+              {"send_errors", bs.send_errors},
+              {"clamped", bs.clamped},
+              {"refused", bs.refused},
+              {"error_frames", bs.error_frames},
+              {"bus_off", bs.bus_off},
+              {"controller_problems", bs.controller_problems},
+              {"rx_overflow_drops", bs.rx_overflow_drops},
+              {"down_events", bs.down_events + ns.bus_down}};
+  j["wakeup_latency_us"] = apps::histogram_json(wake, 1e6);
+  j["sync_to_command_us"] = apps::histogram_json(s2c, 1e6);
+  j["cycle_time_us"] = apps::histogram_json(compute, 1e6);
+  j["telemetry_dropped"] = writer.telemetry().dropped();
+  j["locked_memory_kib"] = rt::locked_memory_kib();
+  j["realtime"] = {{"sched_fifo", rts.fifo},
+                   {"priority", rts.priority},
+                   {"memory_locked", rts.memory_locked},
+                   {"cpu", rts.cpu},
+                   {"best_effort", rts.best_effort},
+                   {"warning", rts.warning}};
+  if (!o.summary_json.empty()) io::write_file_atomically(o.summary_json, j.dump(2) + "\n");
+  spdlog::info("wtsim-controller: {} cycles, {} overruns, {} feedback missing, stopped by {}",
+               ns.cycles, timer.overruns(), ns.feedback_missing, stopped_by);
+  return exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"wtsim-controller: the real-time inertia-compensation controller on SocketCAN"};
+  Options o;
+  app.add_option("--config", o.config, "scenario YAML (the same as the offline bench)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--interface", o.interface, "CAN interface")->capture_default_str();
+  app.add_option("--duration-s", o.duration_s, "run time (default: the scenario's duration_s)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--summary-json", o.summary_json, "write the run summary here (atomically)");
+  app.add_option("--telemetry", o.telemetry, "write every cycle's telemetry as CSV");
+  app.add_option("--bus-log", o.bus_log, "write the bus in candump log format");
+  app.add_option("--max-missing-feedback", o.max_missing_feedback,
+                 "trip after this many cycles in a row without feedback")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  app.add_flag("--best-effort", o.best_effort,
+               "run without SCHED_FIFO / mlockall rights (recorded in the summary)");
+  try {
+    app.parse(argc, argv);
+    return run(o);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "wtsim-controller: error: " << e.what() << '\n';
+    return 2;
+  }
+}

@@ -1,0 +1,161 @@
+// wtsim-emulator: the converter and motor on the bus. On SYNC it samples the shaft and answers
+// with the feedback frame; commands take effect at the SYNC's arrival + (k0 + lambda0) T and are
+// held; the shaft is integrated in sub-steps of bench.substep_s on this periodic thread (the
+// same EmulatorCore as the offline bench). Watchdog and fault injection from the scenario's
+// emulator section. Runs until SIGINT/SIGTERM (or --duration-s), then writes its summary.
+//
+// Exit status: 0 after a clean stop; 2 on bad configuration or missing rights.
+
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <iostream>
+
+#include "rt_support.hpp"
+#include "wtsim/can/socketcan.hpp"
+#include "wtsim/config/scenario.hpp"
+#include "wtsim/emulator/emulator_node.hpp"
+#include "wtsim/io/atomic_file.hpp"
+#include "wtsim/rt/realtime.hpp"
+
+using namespace wtsim;
+
+namespace {
+
+struct Options {
+  std::string config;
+  std::string interface = "vcan0";
+  double duration_s = 0.0;  // 0: until a signal
+  std::string summary_json;
+  std::string bus_log;
+  bool best_effort = false;
+};
+
+int run(const Options& o) {
+  const config::Scenario s = config::load_scenario(o.config);
+  const config::OperatingPoint op = config::initial_operating_point(s);
+  const emulator::EmulatorConfig ec = config::emulator_config(s, op);
+  emulator::EmulatorCore core(ec);
+  const can::Codec codec(s.can);
+  can::SocketCanTransport socket(
+      o.interface, {s.can.sync_id, s.can.command_id(), s.can.heartbeat_id(s.can.controller_node)});
+  apps::BackgroundWriter writer("", o.bus_log, o.interface, 1024);
+  apps::LoggingTransport logged(socket, writer.frames());
+  can::FrameLink link(logged, codec);
+  emulator::EmulatorNode node(core, link);
+  rt::Histogram tick_latency(1e-6, 20000);
+  writer.start();
+  apps::install_stop_signals();
+
+  rt::RtRequest req;
+  req.priority = s.realtime.priority;
+  req.cpu = s.realtime.cpu;
+  req.best_effort = o.best_effort;
+  const rt::RtStatus rts = rt::enter_realtime(req);
+  if (rts.best_effort) spdlog::warn("{}", rts.warning);
+  spdlog::info("wtsim-emulator: {} on {}, J_s = {} kg m^2, delay {} s, sub-step {} s", o.config,
+               o.interface, ec.inertia_kgm2, ec.delay_s, ec.substep_s);
+
+  const auto step_ns = static_cast<std::int64_t>(std::llround(ec.substep_s * 1e9));
+  const std::int64_t t0 = rt::monotonic_ns();
+  const std::int64_t end =
+      o.duration_s > 0.0 ? t0 + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
+  auto now_s = [t0] { return static_cast<double>(rt::monotonic_ns() - t0) * 1e-9; };
+  std::int64_t next = t0 + step_ns;
+  std::int64_t heartbeat_at = t0;
+  bool was_faulted = false;
+  std::uint64_t ticks = 0;
+  // ---- the periodic loop: frames handled as they arrive, the shaft advanced every sub-step ----
+  while (!apps::g_stop.load(std::memory_order_relaxed) && next < end) {
+    node.pump(next, now_s);  // returns at the tick deadline
+    const std::int64_t woke = rt::monotonic_ns();
+    tick_latency.record(static_cast<double>(woke - next) * 1e-9);
+    core.advance_to(now_s());
+    if (core.faulted() != was_faulted) {
+      was_faulted = core.faulted();
+      writer.events().try_push({apps::LogEvent::kWatchdog, ticks, was_faulted ? 1.0 : 0.0});
+    }
+    if (woke >= heartbeat_at) {
+      link.send(can::HeartbeatMsg{s.can.drive_node,
+                                  core.faulted() ? can::kNmtPreOperational : can::kNmtOperational});
+      heartbeat_at += 1000000000;
+    }
+    ++ticks;
+    next += step_ns;
+    if (next <= woke) next = woke + step_ns;  // missed sub-steps: integrate over the gap
+  }
+  writer.stop();
+  const emulator::EmulatorStats& st = core.stats();
+  const can::BusStats& bs = socket.stats();
+  const double configured = ec.delay_s;
+  const rt::Histogram& d = core.applied_delay();
+  nlohmann::json j;
+  j["program"] = "wtsim-emulator";
+  j["config"] = o.config;
+  j["interface"] = o.interface;
+  j["syncs"] = st.syncs;
+  j["commands"] = st.commands;
+  j["commands_stale"] = st.commands_stale;
+  j["commands_refused"] = st.commands_refused;
+  j["commands_late"] = st.commands_late;
+  j["commands_dropped"] = st.commands_dropped;
+  j["commands_missing"] = st.syncs > st.commands ? st.syncs - st.commands : 0;
+  j["feedback_dropped_injected"] = st.feedback_dropped;
+  j["watchdog_trips"] = st.watchdog_trips;
+  j["resets"] = st.resets;
+  j["faulted_at_exit"] = core.faulted();
+  j["configured_delay_s"] = configured;
+  j["applied_delay_s"] = apps::histogram_json(d, 1.0);
+  j["applied_delay_error_p99_of_period"] =
+      std::max(std::abs(d.percentile(0.99) - configured), std::abs(d.min() - configured)) /
+      ec.period_s;
+  j["tick_latency_us"] = apps::histogram_json(tick_latency, 1e6);
+  j["ticks"] = ticks;
+  j["final_speed_radps"] = core.speed();
+  j["frames_rejected"] = bs.rejected;
+  j["send_failures"] = node.send_failures();
+  j["bus"] = {{"sent", bs.sent},
+              {"received", bs.received},
+              {"send_buffer_full", bs.send_buffer_full},
+              {"error_frames", bs.error_frames},
+              {"rx_overflow_drops", bs.rx_overflow_drops},
+              {"down_events", bs.down_events + node.bus_down()}};
+  j["locked_memory_kib"] = rt::locked_memory_kib();
+  j["realtime"] = {{"sched_fifo", rts.fifo},
+                   {"priority", rts.priority},
+                   {"memory_locked", rts.memory_locked},
+                   {"cpu", rts.cpu},
+                   {"best_effort", rts.best_effort},
+                   {"warning", rts.warning}};
+  if (!o.summary_json.empty()) io::write_file_atomically(o.summary_json, j.dump(2) + "\n");
+  spdlog::info("wtsim-emulator: {} syncs, {} commands, {} watchdog trips", st.syncs, st.commands,
+               st.watchdog_trips);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"wtsim-emulator: the converter, motor and shaft on SocketCAN"};
+  Options o;
+  app.add_option("--config", o.config, "scenario YAML (the same as the controller's)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--interface", o.interface, "CAN interface")->capture_default_str();
+  app.add_option("--duration-s", o.duration_s, "stop after this long (default: at a signal)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--summary-json", o.summary_json, "write the run summary here (atomically)");
+  app.add_option("--bus-log", o.bus_log, "write the bus in candump log format");
+  app.add_flag("--best-effort", o.best_effort,
+               "run without SCHED_FIFO / mlockall rights (recorded in the summary)");
+  try {
+    app.parse(argc, argv);
+    return run(o);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "wtsim-emulator: error: " << e.what() << '\n';
+    return 2;
+  }
+}

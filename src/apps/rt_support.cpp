@@ -1,0 +1,169 @@
+#include "rt_support.hpp"
+
+#include <spdlog/spdlog.h>
+#include <time.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+#include <stdexcept>
+
+namespace wtsim::apps {
+
+std::atomic<bool> g_stop{false};
+
+namespace {
+extern "C" void on_stop(int) {
+  g_stop.store(true);
+}
+
+std::int64_t realtime_ns() noexcept {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+const char* event_text(LogEvent::Kind k) {
+  switch (k) {
+    case LogEvent::kOverrun:
+      return "overrun: slots skipped";
+    case LogEvent::kFeedbackMissing:
+      return "feedback missing (speed held), consecutive";
+    case LogEvent::kBusDown:
+      return "CAN interface down";
+    case LogEvent::kSendFailure:
+      return "send failed";
+    case LogEvent::kDriveFault:
+      return "drive reports a fault";
+    case LogEvent::kWatchdog:
+      return "watchdog tripped: torque ramped to zero";
+    case LogEvent::kTrip:
+      return "tripped: stopping";
+    case LogEvent::kNote:
+      return "note";
+  }
+  return "?";
+}
+}  // namespace
+
+void install_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+can::SendStatus LoggingTransport::send(const can::Frame& f) noexcept {
+  const can::SendStatus st = inner_.send(f);
+  if (ring_ && st == can::SendStatus::kOk) ring_->try_push({realtime_ns(), f});
+  return st;
+}
+
+can::RecvStatus LoggingTransport::receive(can::Frame& f, std::int64_t deadline_ns,
+                                          std::int64_t& rx) noexcept {
+  const can::RecvStatus st = inner_.receive(f, deadline_ns, rx);
+  if (ring_ && st == can::RecvStatus::kMessage) ring_->try_push({rx ? rx : realtime_ns(), f});
+  return st;
+}
+
+BackgroundWriter::BackgroundWriter(const std::string& telemetry_path,
+                                   const std::string& bus_log_path, const std::string& interface,
+                                   std::size_t ring_capacity)
+    : iface_(interface), telemetry_(ring_capacity), frames_(ring_capacity * 4), events_(1024) {
+  if (!telemetry_path.empty()) {
+    telemetry_file_ = std::fopen(telemetry_path.c_str(), "w");
+    if (!telemetry_file_) {
+      throw std::runtime_error("cannot write telemetry '" + telemetry_path +
+                               "': " + std::strerror(errno));
+    }
+    std::fprintf(telemetry_file_,
+                 "%s,wakeup_latency_us,sync_to_command_us,compute_us,feedback_ok\n",
+                 sim::control_record_csv_header());
+  }
+  if (!bus_log_path.empty()) {
+    bus_log_ = std::fopen(bus_log_path.c_str(), "w");
+    if (!bus_log_) {
+      throw std::runtime_error("cannot write the bus log '" + bus_log_path +
+                               "': " + std::strerror(errno));
+    }
+  }
+}
+
+BackgroundWriter::~BackgroundWriter() {
+  stop();
+}
+
+void BackgroundWriter::start() {
+  running_ = true;
+  thread_ = std::thread([this] { run(); });
+}
+
+void BackgroundWriter::run() {
+  while (running_.load()) {
+    drain();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+void BackgroundWriter::drain() {
+  RtRecord r;
+  char buf[512];
+  bool wrote = false;
+  while (telemetry_.try_pop(r)) {
+    if (!telemetry_file_) continue;
+    int n = sim::format_control_record(r.rec, buf, sizeof buf);
+    n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.3f,%.3f,%.3f,%d\n",
+                       r.wakeup_latency_us, r.sync_to_command_us, r.compute_us,
+                       r.feedback_ok ? 1 : 0);
+    std::fwrite(buf, 1, static_cast<std::size_t>(n), telemetry_file_);
+    wrote = true;
+  }
+  LoggedFrame lf;
+  while (frames_.try_pop(lf)) {
+    if (!bus_log_) continue;
+    int n = std::snprintf(buf, sizeof buf, "(%lld.%06lld) %s %03X#",
+                          static_cast<long long>(lf.realtime_ns / 1000000000),
+                          static_cast<long long>((lf.realtime_ns % 1000000000) / 1000),
+                          iface_.c_str(), lf.frame.id);
+    for (int i = 0; i < lf.frame.len; ++i) {
+      n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), "%02X",
+                         lf.frame.data[i]);
+    }
+    buf[n++] = '\n';
+    std::fwrite(buf, 1, static_cast<std::size_t>(n), bus_log_);
+    wrote = true;
+  }
+  LogEvent e;
+  while (events_.try_pop(e)) {
+    if (e.kind == LogEvent::kNote) continue;
+    spdlog::warn("cycle {}: {} ({})", e.cycle, event_text(e.kind), e.value);
+  }
+  if (wrote) {
+    if (telemetry_file_) std::fflush(telemetry_file_);
+    if (bus_log_) std::fflush(bus_log_);
+  }
+}
+
+void BackgroundWriter::stop() {
+  if (running_.exchange(false) && thread_.joinable()) thread_.join();
+  drain();
+  if (telemetry_file_) {
+    std::fclose(telemetry_file_);
+    telemetry_file_ = nullptr;
+  }
+  if (bus_log_) {
+    std::fclose(bus_log_);
+    bus_log_ = nullptr;
+  }
+}
+
+nlohmann::json histogram_json(const rt::Histogram& h, double scale) {
+  return {{"p50", h.percentile(0.5) * scale},
+          {"p99", h.percentile(0.99) * scale},
+          {"max", h.max() * scale},
+          {"mean", h.mean() * scale},
+          {"count", h.count()}};
+}
+
+}  // namespace wtsim::apps

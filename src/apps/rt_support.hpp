@@ -1,0 +1,98 @@
+#pragma once
+// What wtsim-controller and wtsim-emulator share around their cyclic threads: stop signals, a
+// transport decorator that copies every frame into a ring for the bus log, and the
+// normal-priority writer thread that turns rings into files and log lines (CSV telemetry,
+// candump log, spdlog). The cyclic thread only ever try_push()es.
+
+#include <atomic>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "wtsim/can/transport.hpp"
+#include "wtsim/control/controller_core.hpp"
+#include "wtsim/rt/histogram.hpp"
+#include "wtsim/rt/spsc_ring.hpp"
+#include "wtsim/sim/offline_bench.hpp"
+
+namespace wtsim::apps {
+
+// Set by SIGINT/SIGTERM.
+extern std::atomic<bool> g_stop;
+void install_stop_signals();
+
+struct LoggedFrame {
+  std::int64_t realtime_ns;
+  can::Frame frame;
+};
+
+class LoggingTransport final : public can::Transport {
+ public:
+  LoggingTransport(can::Transport& inner, rt::SpscRing<LoggedFrame>* ring)
+      : inner_(inner), ring_(ring) {}
+  can::SendStatus send(const can::Frame& f) noexcept override;
+  can::RecvStatus receive(can::Frame& f, std::int64_t deadline_ns,
+                          std::int64_t& rx) noexcept override;
+  can::BusStats& stats() noexcept override { return inner_.stats(); }
+
+ private:
+  can::Transport& inner_;
+  rt::SpscRing<LoggedFrame>* ring_;
+};
+
+// A log line the cyclic thread wants written: formatted later, by the writer.
+struct LogEvent {
+  enum Kind : std::uint8_t {
+    kOverrun,
+    kFeedbackMissing,
+    kBusDown,
+    kSendFailure,
+    kDriveFault,
+    kWatchdog,
+    kTrip,
+    kNote
+  };
+  Kind kind;
+  std::uint64_t cycle;
+  double value;
+};
+
+struct RtRecord {
+  control::ControlRecord rec;
+  double wakeup_latency_us;
+  double sync_to_command_us;
+  double compute_us;
+  bool feedback_ok;
+};
+
+class BackgroundWriter {
+ public:
+  // Files are opened here (setup); empty paths mean "not wanted".
+  BackgroundWriter(const std::string& telemetry_path, const std::string& bus_log_path,
+                   const std::string& interface, std::size_t ring_capacity);
+  ~BackgroundWriter();
+  void start();
+  // Drains every ring, flushes and closes the files.
+  void stop();
+  rt::SpscRing<RtRecord>& telemetry() { return telemetry_; }
+  rt::SpscRing<LoggedFrame>* frames() { return bus_log_ ? &frames_ : nullptr; }
+  rt::SpscRing<LogEvent>& events() { return events_; }
+
+ private:
+  void drain();
+  void run();
+  std::FILE* telemetry_file_ = nullptr;
+  std::FILE* bus_log_ = nullptr;
+  std::string iface_;
+  rt::SpscRing<RtRecord> telemetry_;
+  rt::SpscRing<LoggedFrame> frames_;
+  rt::SpscRing<LogEvent> events_;
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+};
+
+// {"p50": .., "p99": .., "max": .., "mean": .., "count": ..} of a histogram, scaled.
+nlohmann::json histogram_json(const rt::Histogram& h, double scale);
+
+}  // namespace wtsim::apps

@@ -45,3 +45,17 @@ file(GLOB_RECURSE WTSIM_FORMATTED_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/tests/*.hpp ${PROJECT_SOURCE_DIR}/bench/*.cpp)
 add_test(NAME clang_format_applied
          COMMAND ${CLANG_FORMAT} --dry-run --Werror ${WTSIM_FORMATTED_SOURCES})
+
+# End-to-end: the real pair on a real vcan0, inside the VM harness (every run), and directly on
+# the host when its kernel has vcan (skipped, with the reason printed, otherwise).
+add_test(NAME e2e_vcan_pair_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_pair_vm.sh ${CMAKE_BINARY_DIR})
+add_test(NAME e2e_vcan_pair_host
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_pair_vm.sh ${CMAKE_BINARY_DIR} --host)
+set_tests_properties(e2e_vcan_pair_vm e2e_vcan_pair_host PROPERTIES
+  LABELS e2e RUN_SERIAL TRUE TIMEOUT 1500 SKIP_RETURN_CODE 77)
+add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
+add_test(NAME vm_run_reports_status_and_times_out
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)
+set_tests_properties(vm_run_reports_status_and_times_out PROPERTIES LABELS e2e RUN_SERIAL TRUE
+                     TIMEOUT 600)

@@ -2,10 +2,18 @@
 // feedback up to realtime.feedback_timeout_s, compute the compensated torque through the
 // configured strategy (the same ControllerCore as the offline bench), send the command.
 //
+// Faults and their policy:
+//   - feedback missing or the bus down: the last speed is held, the event counted and logged,
+//     the cycle goes on (sends that fail are counted); an outage shorter than
+//     --max-missing-feedback cycles is ridden through and the run resumes by itself;
+//   - feedback missing for --max-missing-feedback cycles in a row, or the drive reporting a
+//     fault for that many cycles (its watchdog latched: leaving it needs an explicit reset, which
+//     this program never sends by itself), or realtime.max_consecutive_overruns overruns in a
+//     row: it trips, i.e. stops as below with exit status 3.
+//
 // Exit status: 0 after a clean stop (duration reached or SIGINT/SIGTERM: a zero-torque command
-// is sent, telemetry and summary flushed); 2 on bad configuration or missing rights; 3 when it
-// tripped (too many overruns in a row, or feedback missing for realtime.max_missing_feedback
-// cycles in a row), after the same clean stop.
+// with the drive disabled is sent, telemetry and summary flushed); 2 on bad configuration or
+// missing rights; 3 after a trip (the same clean stop; "stopped_by" in the summary says why).
 
 #include <spdlog/spdlog.h>
 
@@ -27,6 +35,7 @@ namespace {
 
 struct Options {
   std::string config;
+  std::vector<std::string> sets;
   std::string interface = "vcan0";
   double duration_s = 0.0;  // 0: the scenario's duration_s
   std::string summary_json;
@@ -37,7 +46,8 @@ struct Options {
 };
 
 int run(const Options& o) {
-  const config::Scenario s = config::load_scenario(o.config);
+  apps::limit_locked_memory();
+  const config::Scenario s = config::load_scenario(o.config, o.sets);
   const double period = s.controller.design.period_s;
   const double duration = o.duration_s > 0.0 ? o.duration_s : s.duration_s;
   const auto cycles = static_cast<std::uint64_t>(std::llround(duration / period)) + 1;
@@ -47,7 +57,9 @@ int run(const Options& o) {
   std::optional<model::Wind> wind;
   if (s.controller.input == control::ControllerConfig::Input::kWind) {
     turbine.emplace(s.turbine);
-    wind.emplace(model::Wind::build(s.wind, std::max(duration, s.duration_s)));
+    // Built for the scenario's duration, as offline (a Kaimal series depends on its length), so
+    // the two runs see the same wind; a longer run holds the last value.
+    wind.emplace(model::Wind::build(s.wind, s.duration_s));
   }
   control::ControllerCore core(s.controller, turbine ? &*turbine : nullptr,
                                wind ? &*wind : nullptr);
@@ -83,7 +95,7 @@ int run(const Options& o) {
   timer.start(t0);
   std::string stopped_by = "duration";
   int exit_code = 0;
-  std::uint64_t missing_in_row = 0, cycle = 0;
+  std::uint64_t missing_in_row = 0, faulted_in_row = 0, cycle = 0;
   std::uint8_t heartbeat_div = 0;
   // ---- the cyclic loop: no allocation, no blocking locks, no file I/O, no formatting ----
   for (; cycle < cycles; ++cycle) {
@@ -109,6 +121,15 @@ int run(const Options& o) {
     r.compute_us = static_cast<double>(rt::monotonic_ns() - woke) * 1e-3;  // busy time
     writer.telemetry().try_push(r);
     missing_in_row = r.feedback_ok ? 0 : missing_in_row + 1;
+    faulted_in_row = (r.feedback_ok && node.drive_faulted()) ? faulted_in_row + 1 : 0;
+    if (faulted_in_row == 1) writer.events().try_push({apps::LogEvent::kDriveFault, cycle, 1.0});
+    if (faulted_in_row >= static_cast<std::uint64_t>(o.max_missing_feedback)) {
+      writer.events().try_push({apps::LogEvent::kTrip, cycle, static_cast<double>(faulted_in_row)});
+      stopped_by = "drive_fault";
+      exit_code = 3;
+      ++cycle;
+      break;
+    }
     if (!r.feedback_ok) {
       writer.events().try_push(
           {apps::LogEvent::kFeedbackMissing, cycle, static_cast<double>(missing_in_row)});
@@ -189,6 +210,7 @@ int main(int argc, char** argv) {
   app.add_option("--config", o.config, "scenario YAML (the same as the offline bench)")
       ->required()
       ->check(CLI::ExistingFile);
+  app.add_option("--set", o.sets, "override a scenario key: --set realtime.priority=70");
   app.add_option("--interface", o.interface, "CAN interface")->capture_default_str();
   app.add_option("--duration-s", o.duration_s, "run time (default: the scenario's duration_s)")
       ->check(CLI::PositiveNumber);

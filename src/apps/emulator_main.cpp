@@ -8,7 +8,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <time.h>
 #include <CLI/CLI.hpp>
+
 #include <cmath>
 #include <iostream>
 
@@ -25,6 +27,7 @@ namespace {
 
 struct Options {
   std::string config;
+  std::vector<std::string> sets;
   std::string interface = "vcan0";
   double duration_s = 0.0;  // 0: until a signal
   std::string summary_json;
@@ -33,7 +36,8 @@ struct Options {
 };
 
 int run(const Options& o) {
-  const config::Scenario s = config::load_scenario(o.config);
+  apps::limit_locked_memory();
+  const config::Scenario s = config::load_scenario(o.config, o.sets);
   const config::OperatingPoint op = config::initial_operating_point(s);
   const emulator::EmulatorConfig ec = config::emulator_config(s, op);
   emulator::EmulatorCore core(ec);
@@ -68,7 +72,12 @@ int run(const Options& o) {
   std::uint64_t ticks = 0;
   // ---- the periodic loop: frames handled as they arrive, the shaft advanced every sub-step ----
   while (!apps::g_stop.load(std::memory_order_relaxed) && next < end) {
-    node.pump(next, now_s);  // returns at the tick deadline
+    node.pump(next, now_s);           // returns at the tick deadline
+    if (rt::monotonic_ns() < next) {  // returned early: the bus is down; keep the tick rate
+      const timespec ts{static_cast<time_t>(next / 1000000000),
+                        static_cast<long>(next % 1000000000)};
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    }
     const std::int64_t woke = rt::monotonic_ns();
     tick_latency.record(static_cast<double>(woke - next) * 1e-9);
     core.advance_to(now_s());
@@ -105,6 +114,7 @@ int run(const Options& o) {
   j["watchdog_trips"] = st.watchdog_trips;
   j["resets"] = st.resets;
   j["faulted_at_exit"] = core.faulted();
+  j["applied_torque_at_exit_nm"] = core.applied_torque();
   j["configured_delay_s"] = configured;
   j["applied_delay_s"] = apps::histogram_json(d, 1.0);
   j["applied_delay_error_p99_of_period"] =
@@ -142,6 +152,7 @@ int main(int argc, char** argv) {
   app.add_option("--config", o.config, "scenario YAML (the same as the controller's)")
       ->required()
       ->check(CLI::ExistingFile);
+  app.add_option("--set", o.sets, "override a scenario key: --set realtime.priority=70");
   app.add_option("--interface", o.interface, "CAN interface")->capture_default_str();
   app.add_option("--duration-s", o.duration_s, "stop after this long (default: at a signal)")
       ->check(CLI::PositiveNumber);

@@ -1,5 +1,6 @@
 #include "rt_support.hpp"
 
+#include <malloc.h>
 #include <spdlog/spdlog.h>
 #include <time.h>
 
@@ -45,6 +46,10 @@ const char* event_text(LogEvent::Kind k) {
   return "?";
 }
 }  // namespace
+
+void limit_locked_memory() {
+  mallopt(M_ARENA_MAX, 1);
+}
 
 void install_stop_signals() {
   struct sigaction sa {};
@@ -96,13 +101,28 @@ BackgroundWriter::~BackgroundWriter() {
 
 void BackgroundWriter::start() {
   running_ = true;
-  thread_ = std::thread([this] { run(); });
+  // A small stack: under mlockall every byte of it stays locked.
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, 256 * 1024);
+  const int e = pthread_create(
+      &thread_, &attr,
+      [](void* self) -> void* {
+        static_cast<BackgroundWriter*>(self)->run();
+        return nullptr;
+      },
+      this);
+  pthread_attr_destroy(&attr);
+  if (e != 0)
+    throw std::runtime_error(std::string("cannot start the writer thread: ") + std::strerror(e));
+  started_ = true;
 }
 
 void BackgroundWriter::run() {
   while (running_.load()) {
     drain();
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const timespec ts{0, 50000000};
+    nanosleep(&ts, nullptr);
   }
 }
 
@@ -146,7 +166,11 @@ void BackgroundWriter::drain() {
 }
 
 void BackgroundWriter::stop() {
-  if (running_.exchange(false) && thread_.joinable()) thread_.join();
+  running_ = false;
+  if (started_) {
+    pthread_join(thread_, nullptr);
+    started_ = false;
+  }
   drain();
   if (telemetry_file_) {
     std::fclose(telemetry_file_);

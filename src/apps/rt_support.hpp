@@ -4,11 +4,11 @@
 // normal-priority writer thread that turns rings into files and log lines (CSV telemetry,
 // candump log, spdlog). The cyclic thread only ever try_push()es.
 
+#include <pthread.h>
 #include <atomic>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <thread>
 
 #include "wtsim/can/transport.hpp"
 #include "wtsim/control/controller_core.hpp"
@@ -17,6 +17,10 @@
 #include "wtsim/sim/offline_bench.hpp"
 
 namespace wtsim::apps {
+
+// Keeps what mlockall locks small: one malloc arena for all threads (a per-thread arena reserves
+// 64 MiB, all of it locked under MCL_FUTURE). Call first thing.
+void limit_locked_memory();
 
 // Set by SIGINT/SIGTERM.
 extern std::atomic<bool> g_stop;
@@ -89,7 +93,8 @@ class BackgroundWriter {
   rt::SpscRing<LoggedFrame> frames_;
   rt::SpscRing<LogEvent> events_;
   std::atomic<bool> running_{false};
-  std::thread thread_;
+  pthread_t thread_{};
+  bool started_ = false;
 };
 
 // {"p50": .., "p99": .., "max": .., "mean": .., "count": ..} of a histogram, scaled.

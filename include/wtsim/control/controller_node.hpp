@@ -38,6 +38,8 @@ class ControllerNode {
   const ControllerNodeStats& stats() const noexcept { return stats_; }
   std::uint8_t counter() const noexcept { return counter_; }
   const can::CommandMsg& last_command() const noexcept { return last_cmd_; }
+  // Whether the last feedback received reported a drive fault.
+  bool drive_faulted() const noexcept { return last_fb_.status & can::kStatusFault; }
 
  private:
   ControllerCore& core_;

@@ -1,0 +1,65 @@
+# Runs inside vcan-setup/vm-run (busybox sh, vcan0 up, wtsim on PATH, outputs to $WTSIM_OUT).
+# Four scenes of the real pair on a real vcan0; the host-side checker reads what they leave.
+set -u
+cfg=config/scenarios/table1.yaml
+# Software emulation answers slowly: let a cycle wait up to 30 ms of its 40 for its feedback.
+slow="--set realtime.feedback_timeout_s=0.03"
+o=$WTSIM_OUT
+mkdir -p $o/normal $o/kill_emulator $o/kill_controller $o/link
+
+echo "== scene 1: normal run, 601 cycles, candump and cyclictest alongside"
+wtsim-emulator --config $cfg --interface vcan0 --summary-json $o/normal/emulator.json &
+emu=$!
+candump -L vcan0 > $o/normal/candump.log &
+dump=$!
+cyclictest -m -p 80 -i 40000 -l 601 -q -h 20000 > $o/normal/cyclictest.txt 2>&1 &
+ct=$!
+sleep 0.5
+wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 24 \
+  --summary-json $o/normal/controller.json --telemetry $o/normal/telemetry.csv
+echo $? > $o/normal/controller.rc
+wait $ct
+kill -TERM $emu; wait $emu; echo $? > $o/normal/emulator.rc
+kill $dump; wait $dump 2>/dev/null
+
+echo "== scene 2: the emulator is killed mid-run"
+wtsim-emulator --config $cfg --interface vcan0 &
+emu=$!
+candump -L vcan0 > $o/kill_emulator/candump.log &
+dump=$!
+sleep 0.5
+wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \
+  --summary-json $o/kill_emulator/controller.json &
+ctl=$!
+sleep 5
+kill -KILL $emu
+wait $ctl; echo $? > $o/kill_emulator/controller.rc
+kill $dump; wait $dump 2>/dev/null
+
+echo "== scene 3: the controller is killed mid-run"
+wtsim-emulator --config $cfg --interface vcan0 --summary-json $o/kill_controller/emulator.json &
+emu=$!
+sleep 0.5
+wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 &
+ctl=$!
+sleep 5
+kill -KILL $ctl
+sleep 2
+kill -TERM $emu; wait $emu; echo $? > $o/kill_controller/emulator.rc
+
+echo "== scene 4: vcan0 down for 0.1 s (ridden through), then for 3 s (both stop safe)"
+wtsim-emulator --config $cfg --interface vcan0 --summary-json $o/link/emulator.json &
+emu=$!
+sleep 0.5
+wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \
+  --summary-json $o/link/controller.json --telemetry $o/link/telemetry.csv &
+ctl=$!
+sleep 4
+ip link set dev vcan0 down; sleep 0.1; ip link set dev vcan0 up
+echo "short outage done" > $o/link/short.done
+sleep 4
+ip link set dev vcan0 down; sleep 3; ip link set dev vcan0 up
+wait $ctl; echo $? > $o/link/controller.rc
+sleep 1
+kill -TERM $emu; wait $emu; echo $? > $o/link/emulator.rc
+echo "== scenes done"

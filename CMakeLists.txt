@@ -28,6 +28,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+include(GNUInstallDirs)
 
 add_subdirectory(src)
 
@@ -38,3 +39,47 @@ endif()
 if(WTSIM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# ---- installation: programs, config/ as /etc/wtsim defaults, units, vcan-setup ----
+# config/ and the units are laid out at install time (cmake/install_layout.cmake) so that the same
+# tree installs under any --prefix and into the Debian package.
+install(CODE "set(WTSIM_SOURCE_DIR \"${PROJECT_SOURCE_DIR}\")")
+install(SCRIPT cmake/install_layout.cmake)
+install(FILES systemd/sysusers.d/wtsim.conf DESTINATION lib/sysusers.d)
+install(PROGRAMS vcan-setup/setup vcan-setup/teardown vcan-setup/vm-run
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/wtsim/vcan-setup)
+install(FILES vcan-setup/README.md vcan-setup/networkd/80-can0.network.example
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/wtsim/vcan-setup)
+install(FILES vcan-setup/networkd/80-vcan0.netdev vcan-setup/networkd/80-vcan0.network
+        DESTINATION lib/systemd/network)
+install(FILES vcan-setup/modules-load.d/wtsim-can.conf DESTINATION lib/modules-load.d)
+install(PROGRAMS tools/plot_campaign.py DESTINATION ${CMAKE_INSTALL_DATADIR}/wtsim)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# ---- a Debian package from the same rules: cpack -G DEB (in the build directory) ----
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME wtsim)
+set(CPACK_PACKAGE_CONTACT "wtsim developers <dev@wtsim.invalid>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+    "Wind-turbine emulation on a motor test bench: inertia compensation over SocketCAN")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3-matplotlib, iproute2")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils, rt-tests")
+# /etc/wtsim files are conffiles (local edits survive upgrades); postinst creates the user.
+file(GLOB_RECURSE wtsim_config_files RELATIVE ${PROJECT_SOURCE_DIR}/config ${PROJECT_SOURCE_DIR}/config/*)
+list(SORT wtsim_config_files)
+list(TRANSFORM wtsim_config_files PREPEND "/etc/wtsim/")
+list(JOIN wtsim_config_files "\n" wtsim_conffiles)
+file(WRITE ${PROJECT_BINARY_DIR}/debian/conffiles "${wtsim_conffiles}\n")
+file(WRITE ${PROJECT_BINARY_DIR}/debian/postinst
+     "#!/bin/sh\nset -e\nif [ \"$1\" = configure ]; then\n"
+     "  systemd-sysusers wtsim.conf >/dev/null 2>&1 || true\n"
+     "  systemctl daemon-reload >/dev/null 2>&1 || true\nfi\n")
+file(CHMOD ${PROJECT_BINARY_DIR}/debian/postinst PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE
+     GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
+    "${PROJECT_BINARY_DIR}/debian/conffiles;${PROJECT_BINARY_DIR}/debian/postinst")
+include(CPack)

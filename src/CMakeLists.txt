@@ -36,7 +36,7 @@ add_executable(wtsim
 target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
 target_link_libraries(wtsim PRIVATE wtsim_core CLI11::CLI11 nlohmann_json::nlohmann_json)
-install(TARGETS wtsim RUNTIME DESTINATION bin)
+install(TARGETS wtsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 add_library(wtsim_rt_apps STATIC apps/rt_support.cpp)
 target_link_libraries(wtsim_rt_apps PUBLIC wtsim_core spdlog::spdlog)
@@ -46,4 +46,4 @@ add_executable(wtsim-controller apps/controller_main.cpp)
 target_link_libraries(wtsim-controller PRIVATE wtsim_rt_apps CLI11::CLI11)
 add_executable(wtsim-emulator apps/emulator_main.cpp)
 target_link_libraries(wtsim-emulator PRIVATE wtsim_rt_apps CLI11::CLI11)
-install(TARGETS wtsim-controller wtsim-emulator RUNTIME DESTINATION bin)
+install(TARGETS wtsim-controller wtsim-emulator RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -59,3 +59,8 @@ add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)
 set_tests_properties(vm_run_reports_status_and_times_out PROPERTIES LABELS e2e RUN_SERIAL TRUE
                      TIMEOUT 600)
+add_test(NAME systemd_units_verify
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/systemd_verify_test.sh ${CMAKE_BINARY_DIR}/src)
+add_test(NAME install_and_debian_package
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/install_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(install_and_debian_package PROPERTIES RUN_SERIAL TRUE)

@@ -48,7 +48,9 @@ sleep 2
 kill -TERM $emu; wait $emu; echo $? > $o/kill_controller/emulator.rc
 
 echo "== scene 4: vcan0 down for 0.1 s (ridden through), then for 3 s (both stop safe)"
-wtsim-emulator --config $cfg --interface vcan0 --summary-json $o/link/emulator.json &
+# A 400 ms watchdog: the short outage plus a software-emulation stall must not reach it.
+wtsim-emulator --config $cfg --set emulator.watchdog_cycles=10 --interface vcan0 \
+  --summary-json $o/link/emulator.json &
 emu=$!
 sleep 0.5
 wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \

@@ -161,6 +161,24 @@ def main():
     print(f"      SYNC-to-command us   p50 {s2c['p50']:.0f} p99 {s2c['p99']:.0f} max {s2c['max']:.0f}")
     expect(len(ct) >= 500, "normal: cyclictest ran alongside")
 
+    # The controller's own bus log (candump format, written off the RT thread) holds the same
+    # frames, and canplayer replays it.
+    own = [(fid, d) for _, fid, d in candump(os.path.join(n, "bus.log")) if fid in (0x80, 0x201, 0x181)]
+    seen = [(fid, d) for _, fid, d in frames if fid in (0x80, 0x201, 0x181)]
+    expect(own == seen[:len(own)] and len(own) >= 3 * len(rows),
+           f"normal: the controller's bus log matches candump ({len(own)} frames)")
+    expect(rc(os.path.join(n, "replay.rc")) == 0 and len(candump(os.path.join(n, "replay.log"))) == 50,
+           "normal: canplayer replays the bus log")
+
+    # Without rights: one clear line and a non-zero exit, or --best-effort recorded.
+    msg = open(os.path.join(n, "norights.out")).read().strip().splitlines()
+    expect(rc(os.path.join(n, "norights.rc")) == 2 and len(msg) == 1 and "no real-time rights" in msg[0],
+           f"no rights: refused in one line: {msg[-1] if msg else ''}")
+    be = load(os.path.join(n, "besteffort.json"))
+    expect(rc(os.path.join(n, "besteffort.rc")) == 0 and be["realtime"]["best_effort"]
+           and not be["realtime"]["sched_fifo"] and be["realtime"]["warning"],
+           "no rights: --best-effort runs and says so in the summary")
+
     # ---- scene 2: emulator killed ----
     c2 = load(os.path.join(out, "kill_emulator", "controller.json"))
     expect(rc(os.path.join(out, "kill_emulator", "controller.rc")) == 3,

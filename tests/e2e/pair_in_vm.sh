@@ -16,11 +16,29 @@ cyclictest -m -p 80 -i 40000 -l 601 -q -h 20000 > $o/normal/cyclictest.txt 2>&1 
 ct=$!
 sleep 0.5
 wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 24 \
-  --summary-json $o/normal/controller.json --telemetry $o/normal/telemetry.csv
+  --summary-json $o/normal/controller.json --telemetry $o/normal/telemetry.csv \
+  --bus-log $o/normal/bus.log
 echo $? > $o/normal/controller.rc
 wait $ct
 kill -TERM $emu; wait $emu; echo $? > $o/normal/emulator.rc
 kill $dump; wait $dump 2>/dev/null
+
+echo "== scene 1b: the controller's bus log replays with canplayer"
+canplayer -I $o/normal/bus.log -l 1 vcan0=vcan0 > /dev/null 2>&1 &
+sleep 0.3
+candump -L -n 50 -T 3000 vcan0 > $o/normal/replay.log 2>&1
+echo $? > $o/normal/replay.rc
+kill %1 2>/dev/null; wait 2>/dev/null
+
+echo "== scene 1c: without real-time rights (user nobody): refused, or --best-effort"
+nobody="/usr/bin/setpriv --reuid=65534 --regid=65534 --clear-groups --inh-caps=-all --bounding-set=-all"
+$nobody wtsim-controller --config $cfg --interface vcan0 --duration-s 1 \
+  > $o/normal/norights.out 2>&1
+echo $? > $o/normal/norights.rc
+$nobody wtsim-controller --config $cfg --interface vcan0 --duration-s 1 --best-effort \
+  --max-missing-feedback 1000 --summary-json /tmp/be.json > /dev/null 2>&1
+echo $? > $o/normal/besteffort.rc
+cp /tmp/be.json $o/normal/besteffort.json 2>/dev/null
 
 echo "== scene 2: the emulator is killed mid-run"
 wtsim-emulator --config $cfg --interface vcan0 &

@@ -19,7 +19,6 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
-#include <iostream>
 #include <optional>
 
 #include "rt_support.hpp"
@@ -33,15 +32,8 @@ using namespace wtsim;
 
 namespace {
 
-struct Options {
-  std::string config;
-  std::vector<std::string> sets;
-  std::string interface = "vcan0";
-  double duration_s = 0.0;  // 0: the scenario's duration_s
-  std::string summary_json;
+struct Options : apps::CommonOptions {
   std::string telemetry;
-  std::string bus_log;
-  bool best_effort = false;
   int max_missing_feedback = 25;
 };
 
@@ -77,12 +69,8 @@ int run(const Options& o) {
   writer.start();
   apps::install_stop_signals();
 
-  rt::RtRequest req;
-  req.priority = s.realtime.priority;
-  req.cpu = s.realtime.cpu;
-  req.best_effort = o.best_effort;
-  const rt::RtStatus rts = rt::enter_realtime(req);
-  if (rts.best_effort) spdlog::warn("{}", rts.warning);
+  const rt::RtStatus rts =
+      apps::enter_realtime_for(s.realtime.priority, s.realtime.cpu, o.best_effort);
   spdlog::info("wtsim-controller: {} on {}, T = {} s, strategy {}, M = {}, {} cycles", o.config,
                o.interface, period, control::to_string(s.controller.strategy),
                s.controller.design.multiple, cycles);
@@ -190,12 +178,7 @@ int run(const Options& o) {
   j["cycle_time_us"] = apps::histogram_json(compute, 1e6);
   j["telemetry_dropped"] = writer.telemetry().dropped();
   j["locked_memory_kib"] = rt::locked_memory_kib();
-  j["realtime"] = {{"sched_fifo", rts.fifo},
-                   {"priority", rts.priority},
-                   {"memory_locked", rts.memory_locked},
-                   {"cpu", rts.cpu},
-                   {"best_effort", rts.best_effort},
-                   {"warning", rts.warning}};
+  j["realtime"] = apps::realtime_json(rts);
   if (!o.summary_json.empty()) io::write_file_atomically(o.summary_json, j.dump(2) + "\n");
   spdlog::info("wtsim-controller: {} cycles, {} overruns, {} feedback missing, stopped by {}",
                ns.cycles, timer.overruns(), ns.feedback_missing, stopped_by);
@@ -207,29 +190,11 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"wtsim-controller: the real-time inertia-compensation controller on SocketCAN"};
   Options o;
-  app.add_option("--config", o.config, "scenario YAML (the same as the offline bench)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  app.add_option("--set", o.sets, "override a scenario key: --set realtime.priority=70");
-  app.add_option("--interface", o.interface, "CAN interface")->capture_default_str();
-  app.add_option("--duration-s", o.duration_s, "run time (default: the scenario's duration_s)")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--summary-json", o.summary_json, "write the run summary here (atomically)");
+  apps::add_common_options(app, o, "run time (default: the scenario's duration_s)");
   app.add_option("--telemetry", o.telemetry, "write every cycle's telemetry as CSV");
-  app.add_option("--bus-log", o.bus_log, "write the bus in candump log format");
   app.add_option("--max-missing-feedback", o.max_missing_feedback,
-                 "trip after this many cycles in a row without feedback")
+                 "trip after this many cycles in a row without feedback (or with a drive fault)")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
-  app.add_flag("--best-effort", o.best_effort,
-               "run without SCHED_FIFO / mlockall rights (recorded in the summary)");
-  try {
-    app.parse(argc, argv);
-    return run(o);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const std::exception& e) {
-    std::cerr << "wtsim-controller: error: " << e.what() << '\n';
-    return 2;
-  }
+  return apps::run_program("wtsim-controller", app, argc, argv, [&] { return run(o); });
 }

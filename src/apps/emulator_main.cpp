@@ -12,7 +12,6 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
-#include <iostream>
 
 #include "rt_support.hpp"
 #include "wtsim/can/socketcan.hpp"
@@ -25,15 +24,7 @@ using namespace wtsim;
 
 namespace {
 
-struct Options {
-  std::string config;
-  std::vector<std::string> sets;
-  std::string interface = "vcan0";
-  double duration_s = 0.0;  // 0: until a signal
-  std::string summary_json;
-  std::string bus_log;
-  bool best_effort = false;
-};
+using Options = apps::CommonOptions;
 
 int run(const Options& o) {
   apps::limit_locked_memory();
@@ -52,12 +43,8 @@ int run(const Options& o) {
   writer.start();
   apps::install_stop_signals();
 
-  rt::RtRequest req;
-  req.priority = s.realtime.priority;
-  req.cpu = s.realtime.cpu;
-  req.best_effort = o.best_effort;
-  const rt::RtStatus rts = rt::enter_realtime(req);
-  if (rts.best_effort) spdlog::warn("{}", rts.warning);
+  const rt::RtStatus rts =
+      apps::enter_realtime_for(s.realtime.priority, s.realtime.cpu, o.best_effort);
   spdlog::info("wtsim-emulator: {} on {}, J_s = {} kg m^2, delay {} s, sub-step {} s", o.config,
                o.interface, ec.inertia_kgm2, ec.delay_s, ec.substep_s);
 
@@ -132,12 +119,7 @@ int run(const Options& o) {
               {"rx_overflow_drops", bs.rx_overflow_drops},
               {"down_events", bs.down_events + node.bus_down()}};
   j["locked_memory_kib"] = rt::locked_memory_kib();
-  j["realtime"] = {{"sched_fifo", rts.fifo},
-                   {"priority", rts.priority},
-                   {"memory_locked", rts.memory_locked},
-                   {"cpu", rts.cpu},
-                   {"best_effort", rts.best_effort},
-                   {"warning", rts.warning}};
+  j["realtime"] = apps::realtime_json(rts);
   if (!o.summary_json.empty()) io::write_file_atomically(o.summary_json, j.dump(2) + "\n");
   spdlog::info("wtsim-emulator: {} syncs, {} commands, {} watchdog trips", st.syncs, st.commands,
                st.watchdog_trips);
@@ -149,24 +131,6 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"wtsim-emulator: the converter, motor and shaft on SocketCAN"};
   Options o;
-  app.add_option("--config", o.config, "scenario YAML (the same as the controller's)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  app.add_option("--set", o.sets, "override a scenario key: --set realtime.priority=70");
-  app.add_option("--interface", o.interface, "CAN interface")->capture_default_str();
-  app.add_option("--duration-s", o.duration_s, "stop after this long (default: at a signal)")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--summary-json", o.summary_json, "write the run summary here (atomically)");
-  app.add_option("--bus-log", o.bus_log, "write the bus in candump log format");
-  app.add_flag("--best-effort", o.best_effort,
-               "run without SCHED_FIFO / mlockall rights (recorded in the summary)");
-  try {
-    app.parse(argc, argv);
-    return run(o);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const std::exception& e) {
-    std::cerr << "wtsim-emulator: error: " << e.what() << '\n';
-    return 2;
-  }
+  apps::add_common_options(app, o, "stop after this long (default: at a signal)");
+  return apps::run_program("wtsim-emulator", app, argc, argv, [&] { return run(o); });
 }

@@ -182,6 +182,48 @@ void BackgroundWriter::stop() {
   }
 }
 
+void add_common_options(CLI::App& app, CommonOptions& o, const char* duration_help) {
+  app.add_option("--config", o.config, "scenario YAML (the same as the offline bench's)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--set", o.sets, "override a scenario key: --set realtime.priority=70");
+  app.add_option("--interface", o.interface, "CAN interface")->capture_default_str();
+  app.add_option("--duration-s", o.duration_s, duration_help)->check(CLI::PositiveNumber);
+  app.add_option("--summary-json", o.summary_json, "write the run summary here (atomically)");
+  app.add_option("--bus-log", o.bus_log, "write the bus in candump log format");
+  app.add_flag("--best-effort", o.best_effort,
+               "run without SCHED_FIFO / mlockall rights (recorded in the summary)");
+}
+
+int run_program(const char* name, CLI::App& app, int argc, char** argv,
+                const std::function<int()>& body) {
+  try {
+    app.parse(argc, argv);
+    return body();
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", name, e.what());
+    return 2;
+  }
+}
+
+rt::RtStatus enter_realtime_for(int priority, int cpu, bool best_effort) {
+  rt::RtRequest req;
+  req.priority = priority;
+  req.cpu = cpu;
+  req.best_effort = best_effort;
+  const rt::RtStatus st = rt::enter_realtime(req);
+  if (st.best_effort) spdlog::warn("{}", st.warning);
+  return st;
+}
+
+nlohmann::json realtime_json(const rt::RtStatus& s) {
+  return {
+      {"sched_fifo", s.fifo}, {"priority", s.priority},       {"memory_locked", s.memory_locked},
+      {"cpu", s.cpu},         {"best_effort", s.best_effort}, {"warning", s.warning}};
+}
+
 nlohmann::json histogram_json(const rt::Histogram& h, double scale) {
   return {{"p50", h.percentile(0.5) * scale},
           {"p99", h.percentile(0.99) * scale},

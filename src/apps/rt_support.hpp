@@ -5,14 +5,18 @@
 // candump log, spdlog). The cyclic thread only ever try_push()es.
 
 #include <pthread.h>
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <cstdio>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "wtsim/can/transport.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/rt/histogram.hpp"
+#include "wtsim/rt/realtime.hpp"
 #include "wtsim/rt/spsc_ring.hpp"
 #include "wtsim/sim/offline_bench.hpp"
 
@@ -96,6 +100,26 @@ class BackgroundWriter {
   pthread_t thread_{};
   bool started_ = false;
 };
+
+// The options both programs take.
+struct CommonOptions {
+  std::string config;
+  std::vector<std::string> sets;
+  std::string interface = "vcan0";
+  double duration_s = 0.0;
+  std::string summary_json;
+  std::string bus_log;
+  bool best_effort = false;
+};
+void add_common_options(CLI::App& app, CommonOptions& o, const char* duration_help);
+// Parses, runs body, maps errors: a parse error to CLI11's exit code, any other exception to
+// "NAME: error: ..." and exit 2.
+int run_program(const char* name, CLI::App& app, int argc, char** argv,
+                const std::function<int()>& body);
+
+// enter_realtime with the scenario's priority and CPU; warns when best effort.
+rt::RtStatus enter_realtime_for(int priority, int cpu, bool best_effort);
+nlohmann::json realtime_json(const rt::RtStatus& s);
 
 // {"p50": .., "p99": .., "max": .., "mean": .., "count": ..} of a histogram, scaled.
 nlohmann::json histogram_json(const rt::Histogram& h, double scale);

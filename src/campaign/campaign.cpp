@@ -143,31 +143,19 @@ Campaign load_campaign(const std::string& path) {
   doc.string("description", "");
   c.base = doc.path_value("base");
   std::vector<GroupSpec> groups;
-  if (doc.has("groups")) {
-    const YAML::Node gs = doc.raw("groups");
-    if (!gs.IsSequence()) doc.fail("groups", "a list of groups");
-    for (std::size_t i = 0; i < gs.size(); ++i) {
-      if (!gs[i].IsMap()) doc.fail_node(gs[i], "groups[" + std::to_string(i) + "]", "a mapping");
+  // groups: and runs: are lists of the same mappings; a run has no matrix.
+  for (const auto& [key, matrix_allowed] : {std::pair{"groups", true}, std::pair{"runs", false}}) {
+    const YAML::Node list = doc.raw(key);
+    if (!list.IsDefined() || list.IsNull()) continue;
+    if (!list.IsSequence()) doc.fail(key, std::string("a list of ") + key);
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string kp = std::string(key) + "[" + std::to_string(i) + "]";
+      if (!list[i].IsMap()) doc.fail_node(list[i], kp, "a mapping");
       groups.push_back(
-          read_group(MapReader(gs[i], "groups[" + std::to_string(i) + "]",
+          read_group(MapReader(list[i], kp,
                                std::make_shared<MapReader::Context>(MapReader::Context{path, {}})),
-                     path, true));
+                     path, matrix_allowed));
     }
-  } else {
-    doc.raw("groups");
-  }
-  if (doc.has("runs")) {
-    const YAML::Node rs = doc.raw("runs");
-    if (!rs.IsSequence()) doc.fail("runs", "a list of runs");
-    for (std::size_t i = 0; i < rs.size(); ++i) {
-      if (!rs[i].IsMap()) doc.fail_node(rs[i], "runs[" + std::to_string(i) + "]", "a mapping");
-      groups.push_back(
-          read_group(MapReader(rs[i], "runs[" + std::to_string(i) + "]",
-                               std::make_shared<MapReader::Context>(MapReader::Context{path, {}})),
-                     path, false));
-    }
-  } else {
-    doc.raw("runs");
   }
   doc.finish();
   if (groups.empty()) doc.fail("groups", "at least one group or run");

@@ -198,6 +198,18 @@ def main():
     expect(e3["applied_torque_at_exit_nm"] == 0.0 and e3["faulted_at_exit"],
            "kill controller: torque ramped to zero, fault latched")
 
+    # ---- scene 3b: SIGTERM to the controller ----
+    t = os.path.join(out, "term_controller")
+    c3 = load(os.path.join(t, "controller.json"))
+    cycles_logged = sum(1 for _ in open(os.path.join(t, "telemetry.csv"))) - 1
+    expect(rc(os.path.join(t, "controller.rc")) == 0 and c3["stopped_by"] == "signal",
+           f"SIGTERM: controller exits 0, stopped by {c3['stopped_by']}")
+    expect(cycles_logged == c3["cycles"] and c3["cycles"] > 50,
+           f"SIGTERM: telemetry flushed ({cycles_logged} rows for {c3['cycles']} cycles)")
+    last3 = [decode(dbc, fid, d) for _, fid, d in candump(os.path.join(t, "candump.log")) if fid == 0x201][-1][1]
+    expect(last3["drive_torque"] == 0 and last3["control_enable"] == 0,
+           "SIGTERM: the last command is zero torque, drive disabled")
+
     # ---- scene 4: link down ----
     c4 = load(os.path.join(out, "link", "controller.json"))
     e4 = load(os.path.join(out, "link", "emulator.json"))

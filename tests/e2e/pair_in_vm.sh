@@ -65,6 +65,21 @@ kill -KILL $ctl
 sleep 2
 kill -TERM $emu; wait $emu; echo $? > $o/kill_controller/emulator.rc
 
+echo "== scene 3b: SIGTERM to the controller: zero torque, flush, exit 0"
+mkdir -p $o/term_controller
+wtsim-emulator --config $cfg --interface vcan0 &
+emu=$!
+candump -L vcan0 > $o/term_controller/candump.log &
+dump=$!
+sleep 0.5
+wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \
+  --summary-json $o/term_controller/controller.json --telemetry $o/term_controller/telemetry.csv &
+ctl=$!
+sleep 4
+kill -TERM $ctl; wait $ctl; echo $? > $o/term_controller/controller.rc
+sleep 0.3
+kill $dump; kill -TERM $emu; wait $emu 2>/dev/null; wait $dump 2>/dev/null
+
 echo "== scene 4: vcan0 down for 0.1 s (ridden through), then for 3 s (both stop safe)"
 # A 400 ms watchdog: the short outage plus a software-emulation stall must not reach it.
 wtsim-emulator --config $cfg --set emulator.watchdog_cycles=10 --interface vcan0 \

@@ -8,6 +8,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(WTSIM_BUILD_TESTS "Build the test suite" ON)
 option(WTSIM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(WTSIM_FUZZ "Build the libFuzzer targets (clang)" OFF)
 set(WTSIM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 
 # Warnings are errors everywhere (CMAKE_COMPILE_WARNING_AS_ERROR is set by the presets
@@ -20,6 +21,9 @@ if(WTSIM_SANITIZE)
   add_compile_options(-fsanitize=${WTSIM_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${WTSIM_SANITIZE})
+endif()
+if(WTSIM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -38,6 +42,10 @@ if(WTSIM_BUILD_TESTS)
 endif()
 if(WTSIM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(WTSIM_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---- installation: programs, config/ as /etc/wtsim defaults, units, vcan-setup ----

@@ -161,7 +161,8 @@ void MapReader::fail_node(const YAML::Node& n, const std::string& kp,
   if (const auto it = ctx_->overridden.find(kp); it != ctx_->overridden.end()) {
     where = it->second;
   } else {
-    const YAML::Mark m = (n.IsDefined() ? n : node_).Mark();
+    // A missing key has no position of its own: name the mapping it is missing from.
+    const YAML::Mark m = n.Mark().line >= 0 ? n.Mark() : node_.Mark();
     where = ctx_->file;
     if (m.line >= 0) where += ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
   }
@@ -169,12 +170,15 @@ void MapReader::fail_node(const YAML::Node& n, const std::string& kp,
 }
 
 void MapReader::fail(const std::string& key, const std::string& expected) const {
-  fail_node(node_[key], key_path(key), expected);
+  fail_node(get(key), key_path(key), expected);
 }
 
 YAML::Node MapReader::get(const std::string& key) const {
   used_.insert(key);
-  return node_[key];
+  // A missing key gives yaml-cpp's "zombie" node, whose Type() (IsMap, IsSequence, ...) throws
+  // YAML::InvalidNode; hand out a null node instead, which every check treats as missing.
+  const YAML::Node n = node_[key];
+  return n.IsDefined() ? n : YAML::Node();
 }
 
 bool MapReader::has(const std::string& key) const {

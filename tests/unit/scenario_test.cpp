@@ -126,6 +126,17 @@ TEST(Scenario, ErrorsNameFileLineColumnAndKey) {
   EXPECT_THAT(error_of((dir.path() / "nope.yaml").string()), HasSubstr("no such file"));
 }
 
+TEST(Scenario, MissingListKeysAreConfigErrors) {
+  // Found by fuzz_scenario: a missing generator.profile escaped as YAML::InvalidNode.
+  TempDir dir;
+  const std::string text = std::string(kMinimal) +
+                           "turbine: {rotor_radius_m: 6.5, gearbox_ratio: 11, generator: "
+                           "{law: profile, pvofile: [[0, 10]]}}\n";
+  const std::string e = error_of(dir.write("p.yaml", text));
+  EXPECT_THAT(e, HasSubstr("key 'turbine.generator.profile': found nothing"));
+  EXPECT_THAT(e, HasSubstr("p.yaml:13:"));
+}
+
 TEST(Scenario, OverrideErrorsNameTheSetFlag) {
   EXPECT_THAT(error_of(kTable1, {"bench.delay.k0=-1"}),
               HasSubstr("--set bench.delay.k0=-1: key 'bench.delay.k0': found '-1'"));

@@ -65,7 +65,7 @@ int run(const Options& o) {
   apps::LoggingTransport logged(socket, writer.frames());
   can::FrameLink link(logged, codec);
   control::ControllerNode node(core, link, op.speed_radps);
-  rt::Histogram wake(1e-6, 20000), s2c(1e-6, 40000), compute(1e-7, 20000);  // seconds
+  rt::Histogram wake(1e-6, 40000), s2c(1e-6, 40000), compute(1e-6, 40000);  // s, to 40 ms
   writer.start();
   apps::install_stop_signals();
 

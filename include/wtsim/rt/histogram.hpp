@@ -31,7 +31,8 @@ class Histogram {
   double max() const noexcept { return n_ ? max_ : 0.0; }
   double min() const noexcept { return n_ ? min_ : 0.0; }
   double mean() const noexcept { return n_ ? sum_ / static_cast<double>(n_) : 0.0; }
-  // The p-quantile (0 < p <= 1): upper edge of the bin holding rank ceil(p n), capped at max.
+  // The p-quantile (0 < p <= 1): upper edge of the bin holding rank ceil(p n), capped at max;
+  // a rank in the overflow bin gives the exact max (the bin has no upper edge).
   double percentile(double p) const noexcept {
     if (n_ == 0) return 0.0;
     auto rank = static_cast<std::uint64_t>(p * static_cast<double>(n_) + 0.999999999);
@@ -40,6 +41,7 @@ class Histogram {
     for (std::size_t i = 0; i < counts_.size(); ++i) {
       seen += counts_[i];
       if (seen >= rank) {
+        if (i + 1 == counts_.size()) return max_;
         const double edge = static_cast<double>(i + 1) * width_;
         return edge < max_ ? edge : max_;
       }

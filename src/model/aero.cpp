@@ -1,6 +1,7 @@
 #include "wtsim/model/aero.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -41,13 +42,17 @@ double CpTable::eval(double tsr_value, double pitch) const noexcept {
 }
 
 CpTable parse_rosco_cp_table(const std::string& text, const std::string& name) {
-  enum class Section { kNone, kPitch, kTsr, kWind, kCp, kCt, kCq };
   struct Row {
     std::vector<double> v;
     int line;
   };
-  std::vector<Row> pitch, tsr, wind, cp, ct, cq;
-  Section sec = Section::kNone;
+  // The sections in file order, found by a phrase of their '#' header line.
+  enum Section { kPitch, kTsr, kWind, kCp, kCt, kCq, kSections };
+  static constexpr const char* kHeaders[kSections] = {"pitch angle vector", "tsr vector",
+                                                      "wind speed vector",  "power coefficient",
+                                                      "thrust coefficient", "torque coef"};
+  std::array<std::vector<Row>, kSections> rows_of;
+  int sec = -1;
   std::istringstream in(text);
   std::string line;
   int n = 0;
@@ -61,18 +66,9 @@ CpTable parse_rosco_cp_table(const std::string& text, const std::string& name) {
     if (line[first] == '#') {
       std::string h = line;
       std::transform(h.begin(), h.end(), h.begin(), ::tolower);
-      if (h.find("pitch angle vector") != std::string::npos)
-        sec = Section::kPitch;
-      else if (h.find("tsr vector") != std::string::npos)
-        sec = Section::kTsr;
-      else if (h.find("wind speed vector") != std::string::npos)
-        sec = Section::kWind;
-      else if (h.find("power coefficient") != std::string::npos)
-        sec = Section::kCp;
-      else if (h.find("thrust coefficient") != std::string::npos)
-        sec = Section::kCt;
-      else if (h.find("torque coef") != std::string::npos)
-        sec = Section::kCq;
+      for (int k = 0; k < kSections; ++k) {
+        if (h.find(kHeaders[k]) != std::string::npos) sec = k;
+      }
       continue;
     }
     Row row{{}, n};
@@ -86,30 +82,12 @@ CpTable parse_rosco_cp_table(const std::string& text, const std::string& name) {
       }
       row.v.push_back(v);
     }
-    switch (sec) {
-      case Section::kNone:
-        fail(n, "numbers before the '# Pitch angle vector' header");
-        break;
-      case Section::kPitch:
-        pitch.push_back(row);
-        break;
-      case Section::kTsr:
-        tsr.push_back(row);
-        break;
-      case Section::kWind:
-        wind.push_back(row);
-        break;
-      case Section::kCp:
-        cp.push_back(row);
-        break;
-      case Section::kCt:
-        ct.push_back(row);
-        break;
-      case Section::kCq:
-        cq.push_back(row);
-        break;
-    }
+    if (sec < 0) fail(n, "numbers before the '# Pitch angle vector' header");
+    rows_of[static_cast<std::size_t>(sec)].push_back(row);
   }
+  const auto& pitch = rows_of[kPitch];
+  const auto& tsr = rows_of[kTsr];
+  const auto& wind = rows_of[kWind];
   auto vector_of = [&](const std::vector<Row>& rows, const char* what) {
     if (rows.size() != 1) {
       fail(rows.empty() ? n : rows[1].line,
@@ -146,9 +124,9 @@ CpTable parse_rosco_cp_table(const std::string& text, const std::string& name) {
     }
     return m;
   };
-  t.cp = matrix(cp, "power coefficient", true);
-  matrix(ct, "thrust coefficient", false);
-  matrix(cq, "torque coefficient", false);
+  t.cp = matrix(rows_of[kCp], "power coefficient", true);
+  matrix(rows_of[kCt], "thrust coefficient", false);
+  matrix(rows_of[kCq], "torque coefficient", false);
   return t;
 }
 

@@ -17,6 +17,7 @@ add_executable(wtsim_unit_tests
   unit/codec_test.cpp
   unit/bus_test.cpp
   unit/emulator_test.cpp
+  unit/protection_test.cpp
   unit/rt_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -21,10 +21,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 WINDOW_S = (100.0, 160.0)  # the stretch of the turbulent runs shown in time plots
 
 
+TEXT_COLUMNS = {"fault"}  # the latched fault's name; every other column is a number
+
+
 def read_telemetry(path):
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
-    return {k: [float(r[k]) for r in rows] for k in rows[0].keys()} if rows else {}
+    if not rows:
+        return {}
+    return {k: [r[k] if k in TEXT_COLUMNS else float(r[k]) for r in rows] for k in rows[0].keys()}
 
 
 def window(t, *series):

@@ -23,6 +23,7 @@ groups:
       duration_s: 60
       bench.bus: ideal         # the algorithm alone, without the CAN codec's quantization
       input: {type: torque_sine, frequency_hz: 1.0, amplitude_nm: 1.0}
+      protection.underspeed_radps: -20   # the linear test runs about standstill
     matrix:
       compensation.strategy: [corrector, suppressor]
       compensation.multiple: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20]

@@ -30,3 +30,13 @@ reference:
 metrics:
   settle_s: 5.0           # skipped at the start
   hf_cutoff_hz: 1.0       # speed minus its low-pass above this is "high-frequency"
+protection:               # the controller's protective logic (include/wtsim/control/protection.hpp)
+  torque_limit_nm: 400.0        # |drive| and |generator| commands; MPPT here stays below 125
+  torque_rate_limit_nmps: 2500  # 100 N m a cycle; the compensated loops change < 25 N m a cycle
+  max_saturated_cycles: 25      # leaky count of limited cycles that trips (1 s in a row)
+  overspeed_radps: 220.0        # the turbulent runs stay within 60..170 rad/s
+  underspeed_radps: 20.0
+  max_missing_feedback: 25      # cycles without a good feedback (speed held), then a fault
+  frozen_sensor_cycles: 25      # speed unchanged this long while the torque should move it
+  frozen_min_change_radps: 0.01
+  fault_ramp_s: 0.2             # torque ramp to zero on a fault

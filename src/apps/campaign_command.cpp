@@ -66,7 +66,11 @@ int run(const CampaignCmdOptions& o) {
       oc.interrupted ? "; interrupted, start again to resume" : "");
   std::fprintf(stderr, "outputs in %s (summary.csv, summary.json, report.md)\n", o.out.c_str());
   if (oc.interrupted) return 130;
-  return oc.failed ? 1 : 0;
+  if (oc.unexpected) {
+    std::fprintf(stderr, "campaign %s: %zu runs do not behave as the campaign file expects\n",
+                 c.name.c_str(), oc.unexpected);
+  }
+  return oc.failed || oc.unexpected ? 1 : 0;
 }
 
 }  // namespace

@@ -2,18 +2,22 @@
 // feedback up to realtime.feedback_timeout_s, compute the compensated torque through the
 // configured strategy (the same ControllerCore as the offline bench), send the command.
 //
-// Faults and their policy:
+// Faults and their policy (the protective logic is the core's, protection.hpp, the same as
+// offline):
 //   - feedback missing or the bus down: the last speed is held, the event counted and logged,
 //     the cycle goes on (sends that fail are counted); an outage shorter than
-//     --max-missing-feedback cycles is ridden through and the run resumes by itself;
-//   - feedback missing for --max-missing-feedback cycles in a row, or the drive reporting a
-//     fault for that many cycles (its watchdog latched: leaving it needs an explicit reset, which
-//     this program never sends by itself), or realtime.max_consecutive_overruns overruns in a
-//     row: it trips, i.e. stops as below with exit status 3.
+//     protection.max_missing_feedback cycles is ridden through and the run resumes by itself;
+//   - a latched fault (feedback missing for that many cycles, a drive fault, over/underspeed, a
+//     frozen sensor, a non-finite value, torque limited too long, or
+//     realtime.max_consecutive_overruns overruns in a row): the torque ramps to zero over
+//     protection.fault_ramp_s, the drive is disabled, and the program stops with exit status 3.
+//     Leaving a fault takes an explicit reset: restarting this program (which starts the drive
+//     with the reset-fault bit only when --reset-drive-fault is given).
+//   - SIGINT/SIGTERM: the same ramp (a controlled stop), then exit 0.
 //
-// Exit status: 0 after a clean stop (duration reached or SIGINT/SIGTERM: a zero-torque command
-// with the drive disabled is sent, telemetry and summary flushed); 2 on bad configuration or
-// missing rights; 3 after a trip (the same clean stop; "stopped_by" in the summary says why).
+// Exit status: 0 after a clean stop (duration reached, or a signal: zero torque with the drive
+// disabled sent, telemetry and summary flushed); 2 on bad configuration or missing rights; 3
+// after a trip (the same clean stop; "stopped_by" and "fault" in the summary say why).
 
 #include <spdlog/spdlog.h>
 
@@ -34,7 +38,7 @@ namespace {
 
 struct Options : apps::CommonOptions {
   std::string telemetry;
-  int max_missing_feedback = 25;
+  bool reset_drive_fault = false;
 };
 
 int run(const Options& o) {
@@ -57,6 +61,7 @@ int run(const Options& o) {
                                wind ? &*wind : nullptr);
   const config::OperatingPoint op = config::initial_operating_point(s);
   core.reset(0.0, op.speed_radps);
+  if (o.reset_drive_fault) core.request_drive_reset();  // the first command carries the bit
   const can::Codec codec(s.can);
   can::SocketCanTransport socket(o.interface,
                                  {s.can.feedback_id(), s.can.heartbeat_id(s.can.drive_node)});
@@ -64,7 +69,7 @@ int run(const Options& o) {
                                 static_cast<std::size_t>(s.realtime.telemetry_ring));
   apps::LoggingTransport logged(socket, writer.frames());
   can::FrameLink link(logged, codec);
-  control::ControllerNode node(core, link, op.speed_radps);
+  control::ControllerNode node(core, link);
   rt::Histogram wake(1e-6, 40000), s2c(1e-6, 40000), compute(1e-6, 40000);  // s, to 40 ms
   writer.start();
   apps::install_stop_signals();
@@ -83,17 +88,17 @@ int run(const Options& o) {
   timer.start(t0);
   std::string stopped_by = "duration";
   int exit_code = 0;
-  std::uint64_t missing_in_row = 0, faulted_in_row = 0, cycle = 0;
+  bool fault_logged = false;
+  std::uint64_t cycle = 0;
   std::uint8_t heartbeat_div = 0;
   // ---- the cyclic loop: no allocation, no blocking locks, no file I/O, no formatting ----
   for (; cycle < cycles; ++cycle) {
-    if (apps::g_stop.load(std::memory_order_relaxed)) {
-      stopped_by = "signal";
-      break;
-    }
     const std::int64_t latency = timer.wait();
     const std::int64_t woke = timer.deadline() + latency;
     const double t = static_cast<double>(timer.deadline() - t0) * 1e-9;
+    if (apps::g_stop.load(std::memory_order_relaxed)) {
+      core.raise_fault(control::FaultCause::kStopRequested, t);
+    }
     node.begin_cycle(t);
     apps::RtRecord r;
     r.feedback_ok = node.complete_cycle(t, woke + timeout_ns, r.rec);
@@ -108,24 +113,16 @@ int run(const Options& o) {
     r.sync_to_command_us = static_cast<double>(sent - woke) * 1e-3;
     r.compute_us = static_cast<double>(rt::monotonic_ns() - woke) * 1e-3;  // busy time
     writer.telemetry().try_push(r);
-    missing_in_row = r.feedback_ok ? 0 : missing_in_row + 1;
-    faulted_in_row = (r.feedback_ok && node.drive_faulted()) ? faulted_in_row + 1 : 0;
-    if (faulted_in_row == 1) writer.events().try_push({apps::LogEvent::kDriveFault, cycle, 1.0});
-    if (faulted_in_row >= static_cast<std::uint64_t>(o.max_missing_feedback)) {
-      writer.events().try_push({apps::LogEvent::kTrip, cycle, static_cast<double>(faulted_in_row)});
-      stopped_by = "drive_fault";
-      exit_code = 3;
-      ++cycle;
-      break;
-    }
     if (!r.feedback_ok) {
       writer.events().try_push(
-          {apps::LogEvent::kFeedbackMissing, cycle, static_cast<double>(missing_in_row)});
+          {apps::LogEvent::kFeedbackMissing, cycle, static_cast<double>(core.missing_in_row())});
     }
-    if (missing_in_row >= static_cast<std::uint64_t>(o.max_missing_feedback)) {
-      writer.events().try_push({apps::LogEvent::kTrip, cycle, static_cast<double>(missing_in_row)});
-      stopped_by = "feedback_missing";
-      exit_code = 3;
+    if (core.faulted() && !fault_logged) {
+      fault_logged = true;
+      writer.events().try_push(
+          {apps::LogEvent::kTrip, cycle, static_cast<double>(static_cast<int>(core.fault()))});
+    }
+    if (core.stopped()) {  // the fault ramp is over: zero torque, drive disabled
       ++cycle;
       break;
     }
@@ -134,14 +131,16 @@ int run(const Options& o) {
     if (skipped > 0) {
       writer.events().try_push({apps::LogEvent::kOverrun, cycle, static_cast<double>(skipped)});
       if (timer.consecutive_overruns() >= s.realtime.max_consecutive_overruns) {
-        stopped_by = "overruns";
-        exit_code = 3;
-        ++cycle;
-        break;
+        core.raise_fault(control::FaultCause::kOverruns, t);
       }
     }
   }
   // ---- clean stop ----
+  if (core.stopped()) {
+    const bool requested = core.fault() == control::FaultCause::kStopRequested;
+    stopped_by = requested ? "signal" : std::string(control::to_string(core.fault()));
+    exit_code = requested ? 0 : 3;
+  }
   node.send_stop();
   writer.stop();
   const control::ControllerNodeStats& ns = node.stats();
@@ -160,6 +159,16 @@ int run(const Options& o) {
   j["feedback_missing"] = ns.feedback_missing;
   j["feedback_stale"] = ns.feedback_stale;
   j["drive_faulted_cycles"] = ns.drive_faulted_cycles;
+  const control::ProtectionStats& ps = core.protection_stats();
+  const bool tripped = core.faulted() && core.fault() != control::FaultCause::kStopRequested;
+  j["fault"] = tripped ? nlohmann::json{{"cause", std::string(control::to_string(core.fault()))},
+                                        {"at_s", core.fault_time()}}
+                       : nlohmann::json(nullptr);
+  j["protection"] = {{"feedback_held", ps.feedback_held},
+                     {"feedback_invalid", ps.feedback_invalid},
+                     {"limited_cycles", ps.limited_cycles},
+                     {"faults", ps.faults},
+                     {"resets", ps.resets}};
   j["frames_rejected"] = bs.rejected;
   j["send_failures"] = ns.send_failures;
   j["bus"] = {{"sent", bs.sent},
@@ -192,9 +201,7 @@ int main(int argc, char** argv) {
   Options o;
   apps::add_common_options(app, o, "run time (default: the scenario's duration_s)");
   app.add_option("--telemetry", o.telemetry, "write every cycle's telemetry as CSV");
-  app.add_option("--max-missing-feedback", o.max_missing_feedback,
-                 "trip after this many cycles in a row without feedback (or with a drive fault)")
-      ->check(CLI::Range(1, 1000000))
-      ->capture_default_str();
+  app.add_flag("--reset-drive-fault", o.reset_drive_fault,
+               "the explicit reset: the first command asks the drive to clear a latched fault");
   return apps::run_program("wtsim-controller", app, argc, argv, [&] { return run(o); });
 }

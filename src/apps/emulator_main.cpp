@@ -14,6 +14,7 @@
 #include <cmath>
 
 #include "rt_support.hpp"
+#include "wtsim/can/corrupting_transport.hpp"
 #include "wtsim/can/socketcan.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/emulator/emulator_node.hpp"
@@ -36,7 +37,11 @@ int run(const Options& o) {
   can::SocketCanTransport socket(
       o.interface, {s.can.sync_id, s.can.command_id(), s.can.heartbeat_id(s.can.controller_node)});
   apps::BackgroundWriter writer("", o.bus_log, o.interface, 1024);
-  apps::LoggingTransport logged(socket, writer.frames());
+  // Injected bus corruption (emulator.faults.corrupt_frame_fraction) sits between the codec and
+  // the socket, so the bus log shows the frames as they went out.
+  can::CorruptingTransport wire(socket, ec.faults.corrupt_frame_fraction,
+                                ec.faults.seed ^ 0x9E3779B97F4A7C15ULL);
+  apps::LoggingTransport logged(wire, writer.frames());
   can::FrameLink link(logged, codec);
   emulator::EmulatorNode node(core, link);
   rt::Histogram tick_latency(1e-6, 20000);
@@ -98,6 +103,7 @@ int run(const Options& o) {
   j["commands_dropped"] = st.commands_dropped;
   j["commands_missing"] = st.syncs > st.commands ? st.syncs - st.commands : 0;
   j["feedback_dropped_injected"] = st.feedback_dropped;
+  j["frames_corrupted_injected"] = wire.corrupted();
   j["watchdog_trips"] = st.watchdog_trips;
   j["resets"] = st.resets;
   j["faulted_at_exit"] = core.faulted();

@@ -39,7 +39,7 @@ const char* event_text(LogEvent::Kind k) {
     case LogEvent::kWatchdog:
       return "watchdog tripped: torque ramped to zero";
     case LogEvent::kTrip:
-      return "tripped: stopping";
+      return "latched, torque ramps to zero";
     case LogEvent::kNote:
       return "note";
   }
@@ -157,6 +157,11 @@ void BackgroundWriter::drain() {
   LogEvent e;
   while (events_.try_pop(e)) {
     if (e.kind == LogEvent::kNote) continue;
+    if (e.kind == LogEvent::kTrip) {
+      spdlog::warn("cycle {}: {}: {}", e.cycle, event_text(e.kind),
+                   control::to_string(static_cast<control::FaultCause>(e.value)));
+      continue;
+    }
     spdlog::warn("cycle {}: {} ({})", e.cycle, event_text(e.kind), e.value);
   }
   if (wrote) {

@@ -38,11 +38,19 @@ int run_simulate(const SimulateOptions& o) {
     std::cout << j.dump(2) << '\n';
   } else {
     const sim::Metrics& m = r.metrics;
-    std::printf(
-        "%s: strategy %s, M = %g, %d cycles, %s\n", o.scenario.c_str(),
-        std::string(control::to_string(s.controller.strategy)).c_str(),
-        s.controller.design.multiple, m.cycles,
-        m.stable ? "stable" : ("DIVERGED at " + std::to_string(m.diverged_at_s) + " s").c_str());
+    char how[160];
+    if (m.outcome == "tripped") {
+      std::snprintf(how, sizeof how, "TRIPPED (%s) at %.2f s, stopped at %.2f s", m.fault.c_str(),
+                    m.fault_at_s, m.diverged_at_s);
+    } else if (m.outcome == "diverged") {
+      std::snprintf(how, sizeof how, "DIVERGED at %.2f s (%s)", m.diverged_at_s,
+                    m.stop_reason.c_str());
+    } else {
+      std::snprintf(how, sizeof how, "completed within the protective limits");
+    }
+    std::printf("%s: strategy %s, M = %g, %d cycles, %s\n", o.scenario.c_str(),
+                std::string(control::to_string(s.controller.strategy)).c_str(),
+                s.controller.design.multiple, m.cycles, how);
     std::printf(
         "  acceleration deviation RMS  %.6g rad/s^2 (%.4g of the reference's RMS); "
         "raw %.6g (%.4g)\n",

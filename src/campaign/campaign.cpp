@@ -68,6 +68,8 @@ struct Setting {
 
 struct GroupSpec {
   std::string name;
+  std::string description;
+  Expectation expect;
   std::vector<Setting> set;
   std::vector<std::pair<std::string, std::vector<Setting>>> matrix;  // key -> choices
 };
@@ -86,6 +88,33 @@ GroupSpec read_group(const MapReader& g, const std::string& file, bool matrix_al
     }
   } else {
     g.raw("set");
+  }
+  spec.description = g.string("description", "");
+  if (auto e = g.optional_map("expect")) {
+    Expectation& x = spec.expect;
+    x.present = true;
+    x.outcome = e->choice("outcome", {"completed", "tripped", "diverged"});
+    std::vector<std::string> causes;
+    for (int c = 1; c <= static_cast<int>(control::FaultCause::kStopRequested); ++c) {
+      causes.emplace_back(control::to_string(static_cast<control::FaultCause>(c)));
+    }
+    if (e->has("fault")) x.fault = e->choice("fault", causes);
+    if (e->has("fault_at_s")) {
+      const YAML::Node w = e->raw("fault_at_s");
+      const std::string what = "a window [earliest_s, latest_s] with earliest <= latest";
+      try {
+        if (!w.IsSequence() || w.size() != 2) throw YAML::Exception(YAML::Mark(), "");
+        x.fault_min_s = w[0].as<double>();
+        x.fault_max_s = w[1].as<double>();
+      } catch (const YAML::Exception&) {
+        e->fail("fault_at_s", what);
+      }
+      if (!(x.fault_min_s <= x.fault_max_s)) e->fail("fault_at_s", what);
+    }
+    if (x.outcome != "tripped" && (e->has("fault") || e->has("fault_at_s"))) {
+      e->fail("outcome", "tripped when fault or fault_at_s is given");
+    }
+    e->finish();
   }
   if (matrix_allowed && g.has("matrix")) {
     const YAML::Node m = g.raw("matrix");
@@ -107,6 +136,25 @@ GroupSpec read_group(const MapReader& g, const std::string& file, bool matrix_al
 }
 
 }  // namespace
+
+bool meets(const Expectation& e, const json& m, std::string* why) {
+  if (!e.present) return true;
+  const std::string outcome = m.value("outcome", "");
+  const std::string fault = m["fault"].is_string() ? m["fault"].get<std::string>() : "";
+  std::string w;
+  if (outcome != e.outcome) {
+    w = "expected " + e.outcome + ", got " + outcome;
+  } else if (!e.fault.empty() && fault != e.fault) {
+    w = "expected fault " + e.fault + ", got " + (fault.empty() ? "none" : fault);
+  } else if (e.outcome == "tripped") {
+    const double at = m["fault_at_s"].is_number() ? m["fault_at_s"].get<double>() : -1.0;
+    if (at < e.fault_min_s || at > e.fault_max_s) {
+      w = "fault at " + std::to_string(at) + " s, outside the expected window";
+    }
+  }
+  if (why) *why = w;
+  return w.empty();
+}
 
 std::pair<int, int> parse_shard(const std::string& s) {
   const auto slash = s.find('/');
@@ -179,6 +227,8 @@ Campaign load_campaign(const std::string& path) {
       config::Overrides ov;
       Run run;
       run.group = g.name;
+      run.description = g.description;
+      run.expect = g.expect;
       for (const Setting& s : g.set) config::apply_override(d, s.key, s.value, s.origin, ov);
       std::string id = g.name;
       for (std::size_t k = 0; k < g.matrix.size(); ++k) {
@@ -210,6 +260,7 @@ json run_json(const Run& r, const sim::RunResult& res, double wall_s) {
   json j;
   j["id"] = r.id;
   j["group"] = r.group;
+  j["description"] = r.description;
   j["fingerprint"] = r.fingerprint;
   j["params"] = json::object();
   for (const auto& [k, v] : r.params) j["params"][k] = v;
@@ -276,7 +327,8 @@ std::string csv_number(const json& v) {
 
 std::string summary_csv(const std::vector<json>& rows) {
   std::ostringstream os;
-  os << "id,group,strategy,multiple,k0,lambda,input,duration_s,stable,diverged_at_s";
+  os << "id,group,strategy,multiple,k0,lambda,input,duration_s,stable,diverged_at_s,outcome,fault,"
+        "fault_at_s";
   for (const auto& c : metric_columns()) os << ',' << c;
   os << ",wall_s\n";
   for (const json& r : rows) {
@@ -285,11 +337,66 @@ std::string summary_csv(const std::vector<json>& rows) {
        << r["strategy"].get<std::string>() << ',' << csv_number(r["multiple"]) << ','
        << r["k0"].get<int>() << ',' << csv_number(r["lambda"]) << ','
        << r["input"].get<std::string>() << ',' << csv_number(r["duration_s"]) << ','
-       << csv_number(m["stable"]) << ',' << csv_number(m["diverged_at_s"]);
+       << csv_number(m["stable"]) << ',' << csv_number(m["diverged_at_s"]) << ','
+       << m.value("outcome", "") << ',' << csv_number(m["fault"]) << ','
+       << csv_number(m["fault_at_s"]);
     for (const auto& c : metric_columns()) os << ',' << csv_number(m[c]);
     os << ',' << csv_number(r["wall_s"]) << '\n';
   }
   return os.str();
+}
+
+// "completed", "tripped (cause) at t s", "diverged at t s (reason)".
+std::string what_happened(const json& m) {
+  const std::string outcome = m.value("outcome", "completed");
+  if (outcome == "tripped") {
+    return "tripped (" + m["fault"].get<std::string>() + ") at " + fmt(m["fault_at_s"], 4) + " s";
+  }
+  if (outcome == "diverged") {
+    return "diverged at " + fmt(m["diverged_at_s"], 4) + " s (" + m.value("stop_reason", "") + ")";
+  }
+  return "completed";
+}
+
+// The protective-behaviour table: every run with an expectation, against it.
+void protection_table(std::ostringstream& os, const Campaign& c, const std::vector<json>& rows) {
+  std::map<std::string, const Run*> by_id;
+  for (const Run& r : c.runs) by_id[r.id] = &r;
+  bool any = false;
+  for (const json& r : rows) any = any || by_id.at(r["id"].get<std::string>())->expect.present;
+  if (!any) return;
+  os << "## Protective behaviour\n\n";
+  os << "What the controller did under each injected fault, against what the campaign file "
+        "expects. Deviation metrics are those of the run up to its end (a tripped run's only "
+        "until its trip); counters: cycles on held feedback, feedback rejected as stale, frames "
+        "rejected by the codec, cycles torque-limited, the drive's watchdog trips.\n\n";
+  os << "| run | fault injected | expected | controller | as expected | acc. dev. RMS rel. "
+        "(aligned) | speed dev. peak aligned (rad/s) | held | stale | rejected | limited | drive "
+        "watchdog |\n";
+  os << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const json& r : rows) {
+    const Run& run = *by_id.at(r["id"].get<std::string>());
+    if (!run.expect.present) continue;
+    const json& m = r["metrics"];
+    const json& n = m["counters"];
+    std::string why;
+    const bool ok = meets(run.expect, m, &why);
+    std::string expected = run.expect.outcome;
+    if (!run.expect.fault.empty()) expected += " (" + run.expect.fault + ")";
+    if (run.expect.fault_min_s > -1e299) {
+      expected +=
+          " in [" + fmt(run.expect.fault_min_s) + ", " + fmt(run.expect.fault_max_s) + "] s";
+    }
+    os << "| " << run.id << " | " << (run.description.empty() ? "–" : run.description) << " | "
+       << expected << " | " << what_happened(m) << " | " << (ok ? "yes" : "**NO**: " + why) << " | "
+       << fmt(m["acc_dev_rms_rel"]) << " | " << fmt(m["speed_dev_peak_radps"]) << " | "
+       << n["feedback_held"].get<std::uint64_t>() << " | "
+       << n["feedback_stale"].get<std::uint64_t>() << " | "
+       << n["frames_rejected"].get<std::uint64_t>() << " | "
+       << n["limited_cycles"].get<std::uint64_t>() << " | "
+       << n["watchdog_trips"].get<std::uint64_t>() << " |\n";
+  }
+  os << "\n";
 }
 
 std::string report_md(const Campaign& c, const std::vector<json>& rows, std::size_t missing,
@@ -303,6 +410,7 @@ std::string report_md(const Campaign& c, const std::vector<json>& rows, std::siz
         "*aligned* compares with the real turbine fed the wind delayed by (k0 + lambda0) T "
         "(what eq. 9 promises), *raw* with the undelayed turbine. HF = speed minus its "
         "zero-phase low-pass.\n\n";
+  protection_table(os, c, rows);
   std::map<std::string, std::vector<const json*>> by_group;
   std::vector<std::string> order;
   for (const json& r : rows) {
@@ -312,7 +420,7 @@ std::string report_md(const Campaign& c, const std::vector<json>& rows, std::siz
   }
   for (const std::string& g : order) {
     os << "## " << g << "\n\n";
-    os << "| run | strategy | M | delay (k0, λ0) | stable | acc. dev. RMS rel. (aligned) | "
+    os << "| run | strategy | M | delay (k0, λ0) | controller | acc. dev. RMS rel. (aligned) | "
           "acc. dev. RMS rel. (raw) | speed dev. RMS aligned (rad/s) | speed dev. RMS raw "
           "(rad/s) | HF speed fluct. RMS (rad/s) | reference HF (rad/s) |\n";
     os << "|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -321,8 +429,7 @@ std::string report_md(const Campaign& c, const std::vector<json>& rows, std::siz
       const bool stable = m["stable"];
       os << "| " << (*r)["id"].get<std::string>() << " | " << (*r)["strategy"].get<std::string>()
          << " | " << fmt((*r)["multiple"]) << " | (" << (*r)["k0"].get<int>() << ", "
-         << fmt((*r)["lambda"]) << ") | "
-         << (stable ? "yes" : "no, diverged at " + fmt(m["diverged_at_s"], 4) + " s");
+         << fmt((*r)["lambda"]) << ") | " << what_happened(m);
       if (stable) {
         os << " | " << fmt(m["acc_dev_rms_rel"]) << " | " << fmt(m["acc_dev_rms_rel_raw"]) << " | "
            << fmt(m["speed_dev_rms_radps"]) << " | " << fmt(m["speed_dev_rms_radps_raw"]) << " | "
@@ -472,6 +579,16 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
   }
   io::write_file_atomically(out / "report.md",
                             report_md(c, rows, c.runs.size() - rows.size(), out));
+  for (const json& r : rows) {
+    for (const Run& run : c.runs) {
+      std::string why;
+      if (run.id == r["id"].get<std::string>() && !meets(run.expect, r["metrics"], &why)) {
+        ++oc.unexpected;
+        std::fprintf(stderr, "run %s does not behave as expected: %s\n", run.id.c_str(),
+                     why.c_str());
+      }
+    }
+  }
   return oc;
 }
 

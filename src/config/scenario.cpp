@@ -226,11 +226,23 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     s.emulator.torque_limit_nm =
         e->number("torque_limit_nm", Range{0.0, can::kTorqueMax, true, false}, 800.0);
     if (auto f = e->optional_map("faults")) {
-      s.emulator.faults.drop_feedback_fraction =
-          f->number("drop_feedback_fraction", Range{0.0, 1.0}, 0.0);
-      s.emulator.faults.delay_jitter_s = f->number("delay_jitter_s", Range{0.0, d.period_s}, 0.0);
-      s.emulator.faults.freeze_speed_at_s = f->number("freeze_speed_at_s", Range{}, -1.0);
-      s.emulator.faults.seed = static_cast<std::uint64_t>(f->integer("seed", 0, 2147483647L, 1));
+      emulator::FaultInjection& fi = s.emulator.faults;
+      fi.drop_feedback_fraction = f->number("drop_feedback_fraction", Range{0.0, 1.0}, 0.0);
+      fi.delay_jitter_s = f->number("delay_jitter_s", Range{0.0, d.period_s}, 0.0);
+      fi.freeze_speed_at_s = f->number("freeze_speed_at_s", Range{}, -1.0);
+      fi.burst_start_s = f->number("burst_start_s", Range{}, -1.0);
+      fi.burst_cycles = f->integer("burst_cycles", 0, 1000000, 0);
+      fi.burst_every_s = f->number("burst_every_s", non_negative(), 0.0);
+      if (fi.burst_every_s > 0.0 && fi.burst_every_s <= fi.burst_cycles * d.period_s) {
+        f->fail("burst_every_s", "0 (one burst) or longer than burst_cycles periods");
+      }
+      fi.corrupt_frame_fraction = f->number("corrupt_frame_fraction", Range{0.0, 1.0}, 0.0);
+      if (fi.corrupt_frame_fraction > 0.0 && !s.bus_codec) {
+        f->fail("corrupt_frame_fraction",
+                "0 with bench.bus: ideal (there are no frames to "
+                "corrupt; use bench.bus: can)");
+      }
+      fi.seed = static_cast<std::uint64_t>(f->integer("seed", 0, 2147483647L, 1));
       f->finish();
     }
     e->finish();
@@ -247,6 +259,41 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   if (auto l = doc.optional_map("limits")) {
     s.divergence_speed_radps = l->number("divergence_speed_radps", positive(), 1000.0);
     l->finish();
+  }
+  // The controller's protective limits; by default it trips where the offline bench would call
+  // the run diverged, and limits torque where the drive would refuse it.
+  control::ProtectionConfig& pc = s.controller.protection;
+  pc.torque_limit_nm = s.emulator.torque_limit_nm;
+  pc.overspeed_radps = s.divergence_speed_radps;
+  pc.underspeed_radps = -s.divergence_speed_radps;
+  if (auto p = doc.optional_map("protection")) {
+    pc.torque_limit_nm =
+        p->number("torque_limit_nm", Range{0.0, can::kTorqueMax, false, true}, pc.torque_limit_nm);
+    pc.torque_rate_limit_nmps = p->number("torque_rate_limit_nmps", Range{0.0, 1e9, false, true},
+                                          pc.torque_rate_limit_nmps);
+    pc.max_saturated_cycles = p->integer("max_saturated_cycles", 0, 1000000, 25);
+    pc.overspeed_radps = p->number("overspeed_radps", Range{-1e4, 1e4}, pc.overspeed_radps);
+    pc.underspeed_radps = p->number(
+        "underspeed_radps", Range{-1e4, pc.overspeed_radps, true, false}, pc.underspeed_radps);
+    pc.max_missing_feedback = p->integer("max_missing_feedback", 1, 1000000, 25);
+    pc.frozen_sensor_cycles = p->integer("frozen_sensor_cycles", 0, 1000000, 25);
+    pc.frozen_min_change_radps = p->number("frozen_min_change_radps", non_negative(), 0.01);
+    pc.fault_ramp_s = p->number("fault_ramp_s", Range{0.0, 60.0}, 0.2);
+    p->finish();
+  }
+  if (!(pc.underspeed_radps < pc.overspeed_radps)) {
+    doc.fail("protection", "underspeed_radps below overspeed_radps");
+  }
+  // The plant as emulated: the design values unless the plant key says otherwise.
+  s.plant = {d.shaft_inertia_kgm2, d.delay_cycles, d.delay_fraction};
+  if (auto p = doc.optional_map("plant")) {
+    s.plant.inertia_kgm2 = p->number("inertia_kgm2", positive(), s.plant.inertia_kgm2);
+    if (auto pd = p->optional_map("delay")) {
+      s.plant.k0 = pd->integer("k0", 0, model::kMaxDelayCycles, s.plant.k0);
+      s.plant.lambda = pd->number("lambda", Range{0.0, 1.0, true, false}, s.plant.lambda);
+      pd->finish();
+    }
+    p->finish();
   }
   doc.finish();
   try {
@@ -272,13 +319,17 @@ emulator::EmulatorConfig emulator_config(const Scenario& s, const OperatingPoint
   emulator::EmulatorConfig e = s.emulator;
   const model::CompensationDesign& d = s.controller.design;
   e.period_s = d.period_s;
-  e.inertia_kgm2 = d.shaft_inertia_kgm2;
+  e.inertia_kgm2 = s.plant.inertia_kgm2;
   e.viscous_friction_nms = s.viscous_friction_nms;
-  e.delay_s = d.delay_s();
+  e.delay_s = plant_delay_s(s);
   e.substep_s = s.substep_s;
   e.initial_speed_radps = op.speed_radps;
   e.initial_torque_nm = op.torque_nm;  // the steady state: the command held before t = 0
   return e;
+}
+
+double plant_delay_s(const Scenario& s) {
+  return (s.plant.k0 + s.plant.lambda) * s.controller.design.period_s;
 }
 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {

@@ -2,10 +2,7 @@
 
 namespace wtsim::control {
 
-ControllerNode::ControllerNode(ControllerCore& core, can::Link& link, double initial_speed_radps)
-    : core_(core), link_(link) {
-  last_fb_.speed_radps = initial_speed_radps;
-}
+ControllerNode::ControllerNode(ControllerCore& core, can::Link& link) : core_(core), link_(link) {}
 
 void ControllerNode::begin_cycle(double /*t*/) noexcept {
   counter_ = can::next_sync_counter(counter_);
@@ -17,13 +14,14 @@ bool ControllerNode::complete_cycle(double t, std::int64_t deadline_ns,
   ++stats_.cycles;
   bool got = false;
   can::Message m;
+  can::FeedbackMsg fb;
   while (!got) {
     const can::RecvStatus st = link_.receive(m, deadline_ns);
     if (st == can::RecvStatus::kDown) ++stats_.bus_down;
     if (st != can::RecvStatus::kMessage) break;
-    if (const auto* fb = std::get_if<can::FeedbackMsg>(&m)) {
-      if (fb->counter == counter_) {
-        last_fb_ = *fb;
+    if (const auto* f = std::get_if<can::FeedbackMsg>(&m)) {
+      if (f->counter == counter_) {
+        fb = *f;
         got = true;
       } else {
         ++stats_.feedback_stale;
@@ -33,10 +31,9 @@ bool ControllerNode::complete_cycle(double t, std::int64_t deadline_ns,
     }
   }
   if (!got) ++stats_.feedback_missing;
-  if (last_fb_.status & can::kStatusFault) ++stats_.drive_faulted_cycles;
-  can::FeedbackMsg fb = last_fb_;
+  if (got && (fb.status & can::kStatusFault)) ++stats_.drive_faulted_cycles;
   fb.counter = counter_;
-  last_cmd_ = core_.step(fb, t, rec);
+  last_cmd_ = core_.step(fb, got, t, rec);
   if (link_.send(last_cmd_) != can::SendStatus::kOk) ++stats_.send_failures;
   return got;
 }

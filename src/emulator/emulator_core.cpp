@@ -25,8 +25,8 @@ std::optional<can::FeedbackMsg> EmulatorCore::on_sync(const can::SyncMsg& s, dou
   last_sync_counter_ = s.counter;
   sync_answered_ = false;
   ++stats_.syncs;
-  if (c_.faults.drop_feedback_fraction > 0.0 &&
-      uniform01(rng_) < c_.faults.drop_feedback_fraction) {
+  if (in_burst(t) || (c_.faults.drop_feedback_fraction > 0.0 &&
+                      uniform01(rng_) < c_.faults.drop_feedback_fraction)) {
     ++stats_.feedback_dropped;
     return std::nullopt;
   }
@@ -73,6 +73,17 @@ void EmulatorCore::on_command(const can::CommandMsg& c, double t) noexcept {
   applied_delay_.record(apply - last_sync_t_);
   const double torque = (c.control & can::kControlEnable) ? net : 0.0;
   if (!plant_.schedule(apply, torque)) ++stats_.commands_dropped;
+}
+
+bool EmulatorCore::in_burst(double t) const noexcept {
+  const FaultInjection& f = c_.faults;
+  if (f.burst_start_s < 0.0 || f.burst_cycles <= 0) return false;
+  // Half a period of margin on each side, so that SYNC times that are multiples of T land in
+  // the window whatever their rounding.
+  double phase = t - f.burst_start_s + 0.5 * c_.period_s;
+  if (phase < 0.0) return false;
+  if (f.burst_every_s > 0.0) phase = std::fmod(phase, f.burst_every_s);
+  return phase < f.burst_cycles * c_.period_s;
 }
 
 void EmulatorCore::trip_watchdog(double t) noexcept {

@@ -84,7 +84,15 @@ nlohmann::json metrics_json(const Metrics& m) {
   j["stable"] = m.stable;
   j["diverged_at_s"] = m.stable ? nlohmann::json(nullptr) : nlohmann::json(m.diverged_at_s);
   j["stop_reason"] = m.stable ? nlohmann::json(nullptr) : nlohmann::json(m.stop_reason);
+  j["outcome"] = m.outcome;
+  j["fault"] = m.fault.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.fault);
+  j["fault_at_s"] = m.fault.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.fault_at_s);
   j["cycles"] = m.cycles;
+  j["counters"] = {
+      {"feedback_held", m.feedback_held},       {"feedback_stale", m.feedback_stale},
+      {"feedback_invalid", m.feedback_invalid}, {"limited_cycles", m.limited_cycles},
+      {"frames_rejected", m.frames_rejected},   {"frames_corrupted", m.frames_corrupted},
+      {"commands_refused", m.commands_refused}, {"watchdog_trips", m.watchdog_trips}};
   j["acc_dev_rms"] = m.acc_dev_rms;
   j["acc_dev_peak"] = m.acc_dev_peak;
   j["acc_dev_rms_rel"] = m.acc_dev_rms_rel;

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <optional>
 
+#include "wtsim/can/corrupting_transport.hpp"
 #include "wtsim/can/in_process_bus.hpp"
 #include "wtsim/control/controller_node.hpp"
 #include "wtsim/emulator/emulator_core.hpp"
@@ -39,19 +40,25 @@ RunResult run_offline(const config::Scenario& s) {
   can::InProcessMessageBus ideal;
   can::InProcessFrameBus frames;
   const can::Codec codec(s.can);
-  can::FrameLink ctl_frames(frames.controller(), codec), drv_frames(frames.drive(), codec);
+  // The drive's frames pass the fault injector (a no-op at fraction 0).
+  const emulator::FaultInjection& faults = s.emulator.faults;
+  can::CorruptingTransport drv_wire(frames.drive(), faults.corrupt_frame_fraction,
+                                    faults.seed ^ 0x9E3779B97F4A7C15ULL);
+  can::FrameLink ctl_frames(frames.controller(), codec), drv_frames(drv_wire, codec);
   can::Link& ctl_link = s.bus_codec ? static_cast<can::Link&>(ctl_frames) : ideal.controller();
   can::Link& drv_link = s.bus_codec ? static_cast<can::Link&>(drv_frames) : ideal.drive();
-  control::ControllerNode node(controller, ctl_link, w0);
+  control::ControllerNode node(controller, ctl_link);
   emulator::EmulatorNode drive(emu, drv_link);
 
-  // References.
+  // References: the real turbine, raw and delayed by the plant's actual delay (the design's
+  // unless the plant key says otherwise).
   const double jt = d.target_inertia_kgm2();
+  const double delay = config::plant_delay_s(s);
   std::optional<model::ReferenceTurbine> ref_raw, ref_aligned;
   std::optional<model::ContinuousPlant> lin_raw, lin_aligned;
   if (wind_input) {
     ref_raw.emplace(*turbine, *wind, jt, 0.0, s.reference_step_s, w0);
-    ref_aligned.emplace(*turbine, *wind, jt, d.delay_s(), s.reference_step_s, w0);
+    ref_aligned.emplace(*turbine, *wind, jt, delay, s.reference_step_s, w0);
   } else {
     lin_raw.emplace(jt, 0.0, period, w0, u0);
     lin_aligned.emplace(jt, 0.0, period, w0, u0);
@@ -86,7 +93,7 @@ RunResult run_offline(const config::Scenario& s) {
       w_raw = lin_raw->speed();
       w_aligned = lin_aligned->speed();
       lin_raw->schedule(t, rec.delta_torque_nm);
-      lin_aligned->schedule(t + d.delay_s(), rec.delta_torque_nm);
+      lin_aligned->schedule(t + delay, rec.delta_torque_nm);
     }
     tel.ref_speed.push_back(w_raw);
     tel.ref_aligned_speed.push_back(w_aligned);
@@ -96,18 +103,31 @@ RunResult run_offline(const config::Scenario& s) {
     prev_aligned = w_aligned;
     tel.records.push_back(rec);
 
-    // Divergence: the speed runs away, or the command leaves what the drive accepts (it would
-    // refuse it and, on a real bench, trip).
+    // The controller's protection latched a fault: the run ends once its ramp is over.
+    if (controller.faulted() && r.metrics.fault.empty()) {
+      r.metrics.fault = std::string(control::to_string(controller.fault()));
+      r.metrics.fault_at_s = controller.fault_time();
+    }
+    if (controller.stopped()) {
+      r.metrics.stable = false;
+      r.metrics.outcome = "tripped";
+      r.metrics.diverged_at_s = t;
+      r.metrics.stop_reason = "controller tripped: " + r.metrics.fault;
+      break;
+    }
+    // Divergence the protection did not catch (its limits set beyond the bench's): the speed
+    // runs away, or a value the drive would refuse.
     const double cmd_limit = s.emulator.torque_limit_nm;
     const char* reason = nullptr;
-    if (!std::isfinite(rec.speed_radps) || std::abs(rec.speed_radps) > s.divergence_speed_radps) {
+    if (!std::isfinite(emu.speed()) || std::abs(emu.speed()) > s.divergence_speed_radps) {
       reason = "speed beyond limits.divergence_speed_radps";
-    } else if (!std::isfinite(rec.command_nm) || std::abs(rec.drive_torque_nm) > cmd_limit ||
+    } else if (std::abs(rec.drive_torque_nm) > cmd_limit ||
                std::abs(rec.generator_torque_nm) > cmd_limit) {
       reason = "torque command beyond emulator.torque_limit_nm";
     }
     if (reason != nullptr) {
       r.metrics.stable = false;
+      r.metrics.outcome = "diverged";
       r.metrics.diverged_at_s = t;
       r.metrics.stop_reason = reason;
       break;
@@ -121,9 +141,7 @@ RunResult run_offline(const config::Scenario& s) {
     speed.push_back(rec.speed_radps);
     accel.push_back(rec.accel_radps2);
   }
-  const bool stable = r.metrics.stable;
-  const double diverged = r.metrics.diverged_at_s;
-  const std::string reason = r.metrics.stop_reason;
+  const Metrics outcome = r.metrics;
   MetricInputs in{period,
                   static_cast<std::size_t>(s.settle_s / period),
                   s.hf_cutoff_hz,
@@ -134,22 +152,36 @@ RunResult run_offline(const config::Scenario& s) {
                   &tel.ref_aligned_speed,
                   &tel.ref_aligned_accel};
   r.metrics = compute_metrics(in);
-  r.metrics.stable = stable;
-  r.metrics.diverged_at_s = diverged;
-  r.metrics.stop_reason = reason;
+  r.metrics.stable = outcome.stable;
+  r.metrics.diverged_at_s = outcome.diverged_at_s;
+  r.metrics.stop_reason = outcome.stop_reason;
+  r.metrics.outcome = outcome.outcome;
+  r.metrics.fault = outcome.fault;
+  r.metrics.fault_at_s = outcome.fault_at_s;
+  const control::ProtectionStats& ps = controller.protection_stats();
+  r.metrics.feedback_held = ps.feedback_held;
+  r.metrics.feedback_invalid = ps.feedback_invalid;
+  r.metrics.limited_cycles = ps.limited_cycles;
+  r.metrics.feedback_stale = node.stats().feedback_stale;
+  r.metrics.frames_rejected = ctl_link.stats().rejected;
+  r.metrics.frames_corrupted = drv_wire.corrupted();
+  r.metrics.commands_refused = emu.stats().commands_refused;
+  r.metrics.watchdog_trips = emu.stats().watchdog_trips;
   return r;
 }
 
 const char* control_record_csv_header() {
   return "time_s,wind_mps,speed_radps,accel_radps2,aero_torque_nm,generator_torque_nm,"
-         "delta_torque_nm,command_nm,drive_torque_nm,applied_torque_nm";
+         "delta_torque_nm,command_nm,drive_torque_nm,applied_torque_nm,flags,fault";
 }
 
 int format_control_record(const control::ControlRecord& r, char* buf, std::size_t size) {
-  return std::snprintf(buf, size, "%.6f,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", r.time_s,
-                       r.wind_mps, r.speed_radps, r.accel_radps2, r.aero_torque_nm,
+  const std::string_view fault = control::to_string(r.fault);
+  return std::snprintf(buf, size, "%.6f,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%u,%.*s",
+                       r.time_s, r.wind_mps, r.speed_radps, r.accel_radps2, r.aero_torque_nm,
                        r.generator_torque_nm, r.delta_torque_nm, r.command_nm, r.drive_torque_nm,
-                       r.applied_torque_nm);
+                       r.applied_torque_nm, static_cast<unsigned>(r.flags),
+                       static_cast<int>(fault.size()), fault.data());
 }
 
 std::string telemetry_csv_header() {

@@ -36,7 +36,7 @@ $nobody wtsim-controller --config $cfg --interface vcan0 --duration-s 1 \
   > $o/normal/norights.out 2>&1
 echo $? > $o/normal/norights.rc
 $nobody wtsim-controller --config $cfg --interface vcan0 --duration-s 1 --best-effort \
-  --max-missing-feedback 1000 --summary-json /tmp/be.json > /dev/null 2>&1
+  --set protection.max_missing_feedback=1000 --summary-json /tmp/be.json > /dev/null 2>&1
 echo $? > $o/normal/besteffort.rc
 cp /tmp/be.json $o/normal/besteffort.json 2>/dev/null
 

@@ -25,7 +25,7 @@ struct Pair {
         codec(s.can),
         ctl_link(bus.controller(), codec),
         drv_link(bus.drive(), codec),
-        node(core, ctl_link, op.speed_radps),
+        node(core, ctl_link),
         drive(emu, drv_link) {
     core.reset(0.0, op.speed_radps);
   }

@@ -18,8 +18,8 @@ const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/t
 config::Scenario sine(const std::string& strategy, double m) {
   return config::load_scenario(
       kTable1, {"bench.bus=ideal", "input.type=torque_sine", "input.frequency_hz=1.0",
-                "input.amplitude_nm=1.0", "duration_s=40", "compensation.strategy=" + strategy,
-                "compensation.multiple=" + std::to_string(m)});
+                "input.amplitude_nm=1.0", "duration_s=40", "protection.underspeed_radps=-20",
+                "compensation.strategy=" + strategy, "compensation.multiple=" + std::to_string(m)});
 }
 
 TEST(OfflineBench, LinearInputSuppressorAtRoundingLevel) {

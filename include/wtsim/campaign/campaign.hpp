@@ -13,9 +13,18 @@
 //         compensation.multiple: [2.5, 10]
 //   runs:                                   # single runs (a group each), optional
 //     - name: conventional-2.5
+//       description: the conventional loop beyond its limit M*
 //       set: {compensation.strategy: conventional, compensation.multiple: 2.5}
+//       expect: {outcome: tripped, fault: torque_saturated, fault_at_s: [0, 10]}
+//
+// A group's expect states the behaviour it documents: the outcome (completed, tripped,
+// diverged), optionally the latched fault and the window its time falls in. The report's
+// "Protective behaviour" table holds every run against it, and the campaign fails (exit 1)
+// when one does not match.
 
 #include <yaml-cpp/yaml.h>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include <atomic>
 #include <string>
@@ -26,9 +35,21 @@
 
 namespace wtsim::campaign {
 
+struct Expectation {
+  bool present = false;
+  std::string outcome;  // completed | tripped | diverged
+  std::string fault;    // empty: any
+  double fault_min_s = -1e300, fault_max_s = 1e300;
+};
+
+// Whether a run's metrics (as in its result.json) meet e; why not in *why.
+bool meets(const Expectation& e, const nlohmann::json& metrics, std::string* why);
+
 struct Run {
   std::string id;  // unique, a directory name
   std::string group;
+  std::string description;
+  Expectation expect;
   std::vector<std::pair<std::string, std::string>> params;  // key path -> value, as written
   config::Scenario scenario;
   std::string fingerprint;  // of the resolved scenario document: a changed run is redone
@@ -66,6 +87,7 @@ struct Outcome {
   std::size_t skipped = 0;    // already complete
   std::size_t completed = 0;  // run now
   std::size_t failed = 0;
+  std::size_t unexpected = 0;  // complete runs that do not meet their expectation
   bool interrupted = false;
 };
 

@@ -35,7 +35,14 @@ struct Scenario {
   // false passes messages as they are (the algorithm alone).
   bool bus_codec = true;
   can::CodecConfig can;
-  emulator::EmulatorConfig emulator;  // watchdog, limits, faults (mechanics from bench)
+  emulator::EmulatorConfig emulator;  // watchdog, limits, faults (mechanics from plant)
+  // The emulated bench as it is, where it differs from what the compensation was designed for
+  // (bench.*): the plant key, for mismatch studies. Defaults to the design values.
+  struct Plant {
+    double inertia_kgm2 = 0.72;
+    int k0 = 4;
+    double lambda = 0.5;
+  } plant;
   struct Realtime {
     int priority = 80;                 // SCHED_FIFO priority
     int cpu = -1;                      // CPU to pin the cyclic thread to; -1: none
@@ -54,6 +61,9 @@ struct OperatingPoint {
 OperatingPoint initial_operating_point(const Scenario& s);
 // The emulator's configuration for this scenario, starting at op.
 emulator::EmulatorConfig emulator_config(const Scenario& s, const OperatingPoint& op);
+
+// The emulated plant's command delay, (plant.k0 + plant.lambda) T.
+double plant_delay_s(const Scenario& s);
 
 // Throws ConfigError (file:line:column: key ...) on any invalid or unknown key.
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets = {});

@@ -6,7 +6,8 @@
 //                                must echo the SYNC's; others are rejected as stale), run the
 //                                core, send the command
 //
-// Missing feedback: the last good feedback is held and the event counted. Real-time safe.
+// Missing feedback: the core holds the last good one, counts it and, after
+// protection.max_missing_feedback cycles, latches a fault. Real-time safe.
 
 #include <cstdint>
 
@@ -21,13 +22,13 @@ struct ControllerNodeStats {
   std::uint64_t feedback_stale = 0;  // counter not this cycle's
   std::uint64_t send_failures = 0;
   std::uint64_t bus_down = 0;
-  std::uint64_t drive_faulted_cycles = 0;
+  std::uint64_t drive_faulted_cycles = 0;  // feedbacks reporting a drive fault
   std::uint64_t heartbeats_seen = 0;
 };
 
 class ControllerNode {
  public:
-  ControllerNode(ControllerCore& core, can::Link& link, double initial_speed_radps);
+  ControllerNode(ControllerCore& core, can::Link& link);
 
   void begin_cycle(double t) noexcept;
   // True when this cycle's feedback arrived.
@@ -38,14 +39,11 @@ class ControllerNode {
   const ControllerNodeStats& stats() const noexcept { return stats_; }
   std::uint8_t counter() const noexcept { return counter_; }
   const can::CommandMsg& last_command() const noexcept { return last_cmd_; }
-  // Whether the last feedback received reported a drive fault.
-  bool drive_faulted() const noexcept { return last_fb_.status & can::kStatusFault; }
 
  private:
   ControllerCore& core_;
   can::Link& link_;
   std::uint8_t counter_ = 0;
-  can::FeedbackMsg last_fb_;
   can::CommandMsg last_cmd_;
   ControllerNodeStats stats_;
 };

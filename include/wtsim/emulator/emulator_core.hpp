@@ -10,8 +10,8 @@
 //
 // Watchdog: no valid command for watchdog_cycles periods ramps the torque to zero over
 // watchdog_ramp_s and latches the fault (status bits fault + watchdog) until a command with the
-// reset-fault control bit. Fault injection (seeded, reproducible): dropped feedback, delay
-// jitter, a frozen speed sensor. Real-time safe after construction.
+// reset-fault control bit. Fault injection (seeded, reproducible): dropped feedback (at random
+// or in bursts), delay jitter, a frozen speed sensor. Real-time safe after construction.
 
 #include <cstdint>
 #include <optional>
@@ -27,6 +27,14 @@ struct FaultInjection {
   double drop_feedback_fraction = 0.0;  // each feedback dropped with this probability
   double delay_jitter_s = 0.0;          // the apply delay varies uniformly by +- this
   double freeze_speed_at_s = -1.0;      // >= 0: the reported speed freezes from then on
+  // Bursts: burst_cycles feedbacks in a row dropped from burst_start_s on, again every
+  // burst_every_s (0: once); burst_start_s < 0: none.
+  double burst_start_s = -1.0;
+  int burst_cycles = 0;
+  double burst_every_s = 0.0;
+  // A fraction of the drive's frames corrupted on the bus (can::CorruptingTransport; applied by
+  // the harness, which owns the transport).
+  double corrupt_frame_fraction = 0.0;
   std::uint64_t seed = 1;
 };
 
@@ -76,6 +84,7 @@ class EmulatorCore {
 
  private:
   void trip_watchdog(double t) noexcept;
+  bool in_burst(double t) const noexcept;
   EmulatorConfig c_;
   model::ContinuousPlant plant_;
   double last_sync_t_ = -1.0;

@@ -1,16 +1,31 @@
 #pragma once
 // Deviation metrics of one run, computed after it (not real-time code).
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
 namespace wtsim::sim {
 
 struct Metrics {
-  bool stable = true;
-  double diverged_at_s = -1.0;  // < 0 when stable
-  std::string stop_reason;      // why a diverging run stopped
-  double acc_dev_rms = 0.0;     // against the delay-aligned reference
+  bool stable = true;           // ran to its end: neither diverged nor tripped
+  double diverged_at_s = -1.0;  // when it stopped (diverged or tripped); < 0 when stable
+  std::string stop_reason;      // why it stopped
+  // What the controller's protection did: "completed" (within its bounds to the end),
+  // "tripped" (a latched fault: fault, fault_at_s) or "diverged" (the offline bench stopped it).
+  std::string outcome = "completed";
+  std::string fault;  // the latched cause, when tripped
+  double fault_at_s = -1.0;
+  // Counters of the run (controller, bus, drive).
+  std::uint64_t feedback_held = 0;     // cycles on the last good feedback
+  std::uint64_t feedback_stale = 0;    // feedback with another cycle's counter, rejected
+  std::uint64_t feedback_invalid = 0;  // non-finite feedback, rejected
+  std::uint64_t limited_cycles = 0;    // torque or rate limit active
+  std::uint64_t frames_rejected = 0;   // frames the codec refused (controller side)
+  std::uint64_t frames_corrupted = 0;  // injected
+  std::uint64_t commands_refused = 0;  // by the drive
+  std::uint64_t watchdog_trips = 0;    // the drive's
+  double acc_dev_rms = 0.0;            // against the delay-aligned reference
   double acc_dev_peak = 0.0;
   double acc_dev_rms_rel = 0.0;  // over the reference's acceleration RMS
   double acc_dev_rms_raw = 0.0;  // against the raw (undelayed) reference

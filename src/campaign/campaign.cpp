@@ -368,7 +368,8 @@ void protection_table(std::ostringstream& os, const Campaign& c, const std::vect
   os << "## Protective behaviour\n\n";
   os << "What the controller did under each injected fault, against what the campaign file "
         "expects. Deviation metrics are those of the run up to its end (a tripped run's only "
-        "until its trip); counters: cycles on held feedback, feedback rejected as stale, frames "
+        "until its trip; – when that was within the settling time); counters: cycles on held "
+        "feedback, feedback rejected as stale, frames "
         "rejected by the codec, cycles torque-limited, the drive's watchdog trips.\n\n";
   os << "| run | fault injected | expected | controller | as expected | acc. dev. RMS rel. "
         "(aligned) | speed dev. peak aligned (rad/s) | held | stale | rejected | limited | drive "
@@ -381,6 +382,7 @@ void protection_table(std::ostringstream& os, const Campaign& c, const std::vect
     const json& n = m["counters"];
     std::string why;
     const bool ok = meets(run.expect, m, &why);
+    const bool evaluated = m.value("evaluated_cycles", 0) > 0;  // it ran past the settling time
     std::string expected = run.expect.outcome;
     if (!run.expect.fault.empty()) expected += " (" + run.expect.fault + ")";
     if (run.expect.fault_min_s > -1e299) {
@@ -389,7 +391,8 @@ void protection_table(std::ostringstream& os, const Campaign& c, const std::vect
     }
     os << "| " << run.id << " | " << (run.description.empty() ? "–" : run.description) << " | "
        << expected << " | " << what_happened(m) << " | " << (ok ? "yes" : "**NO**: " + why) << " | "
-       << fmt(m["acc_dev_rms_rel"]) << " | " << fmt(m["speed_dev_peak_radps"]) << " | "
+       << (evaluated ? fmt(m["acc_dev_rms_rel"]) : "–") << " | "
+       << (evaluated ? fmt(m["speed_dev_peak_radps"]) : "–") << " | "
        << n["feedback_held"].get<std::uint64_t>() << " | "
        << n["feedback_stale"].get<std::uint64_t>() << " | "
        << n["frames_rejected"].get<std::uint64_t>() << " | "

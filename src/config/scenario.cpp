@@ -268,7 +268,7 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   pc.underspeed_radps = -s.divergence_speed_radps;
   if (auto p = doc.optional_map("protection")) {
     pc.torque_limit_nm =
-        p->number("torque_limit_nm", Range{0.0, can::kTorqueMax, false, true}, pc.torque_limit_nm);
+        p->number("torque_limit_nm", Range{0.0, can::kTorqueMax, true, false}, pc.torque_limit_nm);
     pc.torque_rate_limit_nmps = p->number("torque_rate_limit_nmps", Range{0.0, 1e9, false, true},
                                           pc.torque_rate_limit_nmps);
     pc.max_saturated_cycles = p->integer("max_saturated_cycles", 0, 1000000, 25);
@@ -290,7 +290,7 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     s.plant.inertia_kgm2 = p->number("inertia_kgm2", positive(), s.plant.inertia_kgm2);
     if (auto pd = p->optional_map("delay")) {
       s.plant.k0 = pd->integer("k0", 0, model::kMaxDelayCycles, s.plant.k0);
-      s.plant.lambda = pd->number("lambda", Range{0.0, 1.0, true, false}, s.plant.lambda);
+      s.plant.lambda = pd->number("lambda", Range{0.0, 1.0, false, true}, s.plant.lambda);
       pd->finish();
     }
     p->finish();

@@ -16,6 +16,8 @@ std::string_view to_string(FaultCause c) {
       return "feedback_missing";
     case FaultCause::kDriveFault:
       return "drive_fault";
+    case FaultCause::kCommandRefused:
+      return "command_refused";
     case FaultCause::kOverspeed:
       return "overspeed";
     case FaultCause::kUnderspeed:
@@ -131,6 +133,7 @@ bool ControllerCore::check_feedback(const can::FeedbackMsg& fb, bool fresh, doub
   }
   if (missing_in_row_ >= p.max_missing_feedback) latch(FaultCause::kFeedbackMissing, t);
   if (valid && (fb.status & can::kStatusFault)) latch(FaultCause::kDriveFault, t);
+  if (valid && (fb.status & can::kStatusCommandRefused)) latch(FaultCause::kCommandRefused, t);
   if (good_.speed_radps > p.overspeed_radps) latch(FaultCause::kOverspeed, t);
   if (good_.speed_radps < p.underspeed_radps) latch(FaultCause::kUnderspeed, t);
   if (p.frozen_sensor_cycles > 0 && frozen_in_row_ >= p.frozen_sensor_cycles &&

@@ -39,6 +39,7 @@ std::optional<can::FeedbackMsg> EmulatorCore::on_sync(const can::SyncMsg& s, dou
     w = frozen_speed_;
   }
   std::uint8_t status = fault_ ? (can::kStatusFault | can::kStatusWatchdog) : can::kStatusEnabled;
+  if (refused_) status |= can::kStatusCommandRefused;
   return can::FeedbackMsg{w, plant_.applied_torque(), status, s.counter};
 }
 
@@ -52,8 +53,10 @@ void EmulatorCore::on_command(const can::CommandMsg& c, double t) noexcept {
   if (!std::isfinite(net) || std::abs(c.drive_torque_nm) > c_.torque_limit_nm ||
       std::abs(c.generator_torque_nm) > c_.torque_limit_nm) {
     ++stats_.commands_refused;
+    refused_ = true;
     return;
   }
+  refused_ = false;
   sync_answered_ = true;
   if (fault_) {
     if (!(c.control & can::kControlResetFault)) return;  // latched until an explicit reset

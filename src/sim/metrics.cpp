@@ -49,6 +49,7 @@ Metrics compute_metrics(const MetricInputs& in) {
   Metrics m;
   m.cycles = static_cast<int>(in.speed->size());
   const std::size_t s = in.settle_samples;
+  m.evaluated_cycles = in.speed->size() > s ? static_cast<int>(in.speed->size() - s) : 0;
   const auto acc_dev = diff(*in.accel, *in.ref_aligned_accel);
   const auto acc_dev_raw = diff(*in.accel, *in.ref_accel);
   const auto spd_dev = diff(*in.speed, *in.ref_aligned_speed);
@@ -88,6 +89,7 @@ nlohmann::json metrics_json(const Metrics& m) {
   j["fault"] = m.fault.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.fault);
   j["fault_at_s"] = m.fault.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.fault_at_s);
   j["cycles"] = m.cycles;
+  j["evaluated_cycles"] = m.evaluated_cycles;
   j["counters"] = {
       {"feedback_held", m.feedback_held},       {"feedback_stale", m.feedback_stale},
       {"feedback_invalid", m.feedback_invalid}, {"limited_cycles", m.limited_cycles},

@@ -115,15 +115,12 @@ RunResult run_offline(const config::Scenario& s) {
       r.metrics.stop_reason = "controller tripped: " + r.metrics.fault;
       break;
     }
-    // Divergence the protection did not catch (its limits set beyond the bench's): the speed
-    // runs away, or a value the drive would refuse.
-    const double cmd_limit = s.emulator.torque_limit_nm;
+    // Divergence the protection did not catch (its speed limits set beyond the bench's): the
+    // shaft runs away. (A command the drive will not take is the drive's to refuse: its
+    // refusals are counted, and its watchdog trips on a run of them.)
     const char* reason = nullptr;
     if (!std::isfinite(emu.speed()) || std::abs(emu.speed()) > s.divergence_speed_radps) {
       reason = "speed beyond limits.divergence_speed_radps";
-    } else if (std::abs(rec.drive_torque_nm) > cmd_limit ||
-               std::abs(rec.generator_torque_nm) > cmd_limit) {
-      reason = "torque command beyond emulator.torque_limit_nm";
     }
     if (reason != nullptr) {
       r.metrics.stable = false;

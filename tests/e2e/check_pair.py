@@ -184,10 +184,10 @@ def main():
     expect(rc(os.path.join(out, "kill_emulator", "controller.rc")) == 3,
            "kill emulator: controller trips with exit status 3")
     expect(c2["stopped_by"] == "feedback_missing", f"kill emulator: stopped by {c2['stopped_by']}")
-    # Latched on the 25th missing feedback (26 if the kill fell mid-cycle), then the 0.2 s
-    # torque ramp: five more cycles, without feedback too.
+    # Latched on the 25th missing feedback (26 if the kill fell mid-cycle), whose command is the
+    # first of the 0.2 s ramp's five; four more cycles, without feedback too.
     expect(c2["fault"] and c2["fault"]["cause"] == "feedback_missing"
-           and 30 <= c2["feedback_missing"] <= 31,
+           and 29 <= c2["feedback_missing"] <= 30,
            f"kill emulator: latched within 25 cycles, then ramped ({c2['feedback_missing']} missing, "
            f"fault {c2['fault']})")
     f2 = candump(os.path.join(out, "kill_emulator", "candump.log"))

@@ -3,10 +3,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 
 #include "../support/process.hpp"
 #include "wtsim/config/yaml_reader.hpp"
@@ -16,6 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 class CampaignTest : public ::testing::Test {
  protected:
@@ -186,6 +190,112 @@ TEST_F(CampaignTest, CliWritesReportSummaryAndResumes) {
   r = test::run_process({WTSIM_BIN, "campaign", c, "--out", out.string(), "--no-plots"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("0 run now, 13 already complete"));
+}
+
+// The fault campaign: each run behaves as its expect says, and the behaviour is checked here
+// once more against what the protection documents, from the telemetry and independent figures.
+TEST_F(CampaignTest, FaultCampaignBehavesAsItDocuments) {
+  const std::string file = std::string(WTSIM_SOURCE_DIR) + "/config/campaigns/faults.yaml";
+  const auto out = dir_ / "faults";
+  const auto r =
+      test::run_process({WTSIM_BIN, "campaign", file, "--out", out.string(), "--no-plots"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string report = test::slurp(out / "report.md");
+  EXPECT_THAT(report, HasSubstr("## Protective behaviour"));
+  EXPECT_THAT(report, Not(HasSubstr("**NO**")));
+
+  const Campaign c = load_campaign(file);
+  const double T = 0.04;
+  std::map<std::string, nlohmann::json> m;
+  for (const campaign::Run& run : c.runs) {
+    std::ifstream in(out / "runs" / run.id / "result.json");
+    const auto j = nlohmann::json::parse(in);
+    std::string why;
+    EXPECT_TRUE(meets(run.expect, j["metrics"], &why)) << run.id << ": " << why;
+    m[run.id] = j["metrics"];
+
+    // Every run: held cycles use the previous cycle's speed; a tripped run's last commands are
+    // the linear ramp from the torque before its trip to zero (0.2 s, five cycles), the last
+    // with the drive disabled; nothing non-finite is ever commanded.
+    std::ifstream tel(out / "runs" / run.id / "telemetry.csv");
+    std::string line;
+    std::getline(tel, line);
+    std::vector<std::vector<std::string>> rows;
+    while (std::getline(tel, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      rows.push_back(f);
+    }
+    ASSERT_FALSE(rows.empty()) << run.id;
+    // Columns: time 0, speed 2, drive 8, flags 10, fault 11.
+    for (std::size_t k = 1; k < rows.size(); ++k) {
+      ASSERT_TRUE(std::isfinite(std::stod(rows[k][8]))) << run.id << " " << k;
+      if (std::stoi(rows[k][10]) & 1) {
+        ASSERT_EQ(rows[k][2], rows[k - 1][2]) << run.id << " " << k;
+      }
+    }
+    if (j["metrics"]["outcome"] == "tripped") {
+      const std::size_t n = rows.size();
+      ASSERT_GE(n, 6u);
+      const double d0 = std::stod(rows[n - 6][8]);
+      for (int i = 1; i <= 5; ++i) {
+        EXPECT_NEAR(std::stod(rows[n - 6 + i][8]), d0 * (1.0 - i * T / 0.2), 1e-6)
+            << run.id << " ramp step " << i;
+        EXPECT_EQ(rows[n - 6 + i][11], j["metrics"]["fault"].get<std::string>()) << run.id;
+      }
+    }
+  }
+  // The trip times the configuration implies: the 25th missing feedback of a burst starting at
+  // 20 s; a frozen sensor needs 25 unchanged readings after its freeze.
+  EXPECT_NEAR(m["burst-30"]["fault_at_s"].get<double>(), 20.0 + 24 * T, 1e-9);
+  EXPECT_GE(m["frozen-sensor"]["fault_at_s"].get<double>(), 20.0 + 25 * T - 1e-9);
+  // Bursts at 20, 25, ... 55 s, and the first cycle of the one at 60 s, the run's last.
+  EXPECT_EQ(m["burst-10"]["counters"]["feedback_held"].get<int>(), 10 * 8 + 1);
+  // Random losses: held cycles near the fraction of 1501 cycles (binomial, 4 sigma).
+  EXPECT_NEAR(m["feedback-loss-10pct"]["counters"]["feedback_held"].get<double>(), 150.1,
+              4 * std::sqrt(1501 * 0.1 * 0.9));
+  // Corrupted frames are rejected (codec or counter), never acted on, and cost held cycles.
+  const auto& cf = m["corrupted-frames"]["counters"];
+  EXPECT_GT(cf["frames_corrupted"].get<int>(), 100);
+  EXPECT_GT(cf["frames_rejected"].get<int>(), 0);
+  EXPECT_GT(cf["feedback_stale"].get<int>(), 0);
+  EXPECT_LE(cf["feedback_held"].get<int>(), cf["frames_corrupted"].get<int>());
+  // The unstable loop rides its limits before it trips.
+  EXPECT_GE(m["unstable-loop"]["counters"]["limited_cycles"].get<int>(), 25);
+  // Mismatch does not cost stability, and the deviation stays within a few times the matched
+  // baseline's (a shorter delay may even do slightly better against its own reference).
+  const double base = m["baseline"]["acc_dev_rms_rel"];
+  for (const char* id :
+       {"delay-cycles-mismatch__k0=3", "delay-cycles-mismatch__k0=5",
+        "delay-fraction-mismatch__lambda=0.3", "delay-fraction-mismatch__lambda=0.7",
+        "inertia-mismatch__inertia_kgm2=0.648", "inertia-mismatch__inertia_kgm2=0.792"}) {
+    EXPECT_LT(m[id]["acc_dev_rms_rel"].get<double>(), 3.0 * base) << id;
+  }
+}
+
+TEST_F(CampaignTest, AnUnmetExpectationFailsTheCampaign) {
+  const std::string c = write("e.yaml", "name: e\nbase: " + std::string(WTSIM_SOURCE_DIR) +
+                                            "/config/scenarios/table1.yaml\n"
+                                            "runs:\n"
+                                            "  - name: wrong\n"
+                                            "    set: {duration_s: 10}\n"
+                                            "    expect: {outcome: tripped, fault: overspeed}\n");
+  const auto out = dir_ / "e";
+  const auto r = test::run_process({WTSIM_BIN, "campaign", c, "--out", out.string(), "--no-plots"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err,
+              HasSubstr("run wrong does not behave as expected: expected tripped, got completed"));
+  EXPECT_THAT(test::slurp(out / "report.md"), HasSubstr("**NO**: expected tripped"));
+  const std::string bad = write("b.yaml", "name: b\nbase: " + std::string(WTSIM_SOURCE_DIR) +
+                                              "/config/scenarios/table1.yaml\n"
+                                              "runs:\n"
+                                              "  - name: x\n"
+                                              "    expect: {outcome: tripped, fault: gremlins}\n");
+  const auto r2 = test::run_process({WTSIM_BIN, "campaign", bad, "--out", (dir_ / "b").string()});
+  EXPECT_EQ(r2.exit_code, 2);
+  EXPECT_THAT(r2.err, HasSubstr("b.yaml:5:39"));
+  EXPECT_THAT(r2.err, HasSubstr("fault"));
 }
 
 }  // namespace

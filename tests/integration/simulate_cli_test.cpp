@@ -1,6 +1,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -46,6 +48,43 @@ TEST(SimulateCli, BadInputExitsNonZeroAndWritesNothing) {
   r = run_process({WTSIM_BIN, "simulate", "/nonexistent.yaml"});
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.err, HasSubstr("/nonexistent.yaml: cannot be read"));
+}
+
+TEST(SimulateCli, UnreadableFileIsAClearError) {
+  // Root reads any file whatever its mode, so as root the program runs as user nobody.
+  const auto dir = std::filesystem::temp_directory_path() / "wtsim-sim-cli-unreadable";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::permissions(dir, std::filesystem::perms::all);
+  const auto file = dir / "secret.yaml";
+  std::filesystem::copy_file(kTable1, file);
+  std::filesystem::permissions(file, std::filesystem::perms::none);
+  const auto out = dir / "out";
+  std::vector<std::string> argv = {WTSIM_BIN, "simulate", file.string(), "--out", out.string()};
+  if (::geteuid() == 0) {
+    ASSERT_TRUE(std::filesystem::exists("/usr/bin/setpriv")) << "util-linux's setpriv";
+    argv.insert(argv.begin(),
+                {"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"});
+  }
+  const auto r = run_process(argv);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr(file.string() + ": cannot be read (permission denied)"));
+  EXPECT_FALSE(std::filesystem::exists(out));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SimulateCli, ReportsWhatTheProtectionDid) {
+  auto r = run_process({WTSIM_BIN, "simulate", kTable1, "--set", "duration_s=20", "--set",
+                        "compensation.strategy=conventional", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["outcome"], "tripped");
+  EXPECT_EQ(j["fault"], "torque_saturated");
+  EXPECT_FALSE(j["stable"].get<bool>());
+  r = run_process({WTSIM_BIN, "simulate", kTable1, "--set", "duration_s=20", "--set",
+                   "compensation.strategy=conventional"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("TRIPPED (torque_saturated) at "));
 }
 
 }  // namespace

@@ -172,7 +172,7 @@ TEST(Dbc, DescribesTheCodecExactly) {
     EXPECT_EQ(dbc_value(f, cmd.signals.at("control_reset_fault")), (c.control & 2) ? 1 : 0);
     EXPECT_EQ(dbc_value(f, cmd.signals.at("command_counter")), c.counter);
 
-    const FeedbackMsg fb{speed(rng), torque(rng) * 0.5, static_cast<std::uint8_t>(i & 7),
+    const FeedbackMsg fb{speed(rng), torque(rng) * 0.5, static_cast<std::uint8_t>(i & 15),
                          static_cast<std::uint8_t>(i)};
     codec.encode(fb, f);
     const auto& fbm = dbc.at("DRIVE_FEEDBACK");
@@ -182,6 +182,7 @@ TEST(Dbc, DescribesTheCodecExactly) {
     EXPECT_EQ(dbc_value(f, fbm.signals.at("status_enabled")), fb.status & 1);
     EXPECT_EQ(dbc_value(f, fbm.signals.at("status_fault")), (fb.status >> 1) & 1);
     EXPECT_EQ(dbc_value(f, fbm.signals.at("status_watchdog")), (fb.status >> 2) & 1);
+    EXPECT_EQ(dbc_value(f, fbm.signals.at("status_command_refused")), (fb.status >> 3) & 1);
     EXPECT_EQ(dbc_value(f, fbm.signals.at("feedback_counter")), fb.counter);
   }
   const Frame s = codec.encode(SyncMsg{200});

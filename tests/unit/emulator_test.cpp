@@ -116,5 +116,40 @@ TEST(EmulatorCore, InjectedFaults) {
   EXPECT_GT(e.speed(), frozen);  // the shaft kept accelerating behind the frozen sensor
 }
 
+TEST(EmulatorCore, RefusalIsReportedUntilAValidCommand) {
+  EmulatorCore e(config());
+  cycle(e, 0, 1.0);
+  EXPECT_FALSE(e.on_sync(can::SyncMsg{2}, 0.04)->status & can::kStatusCommandRefused);
+  e.on_command(can::CommandMsg{900.0, 0.0, can::kControlEnable, 2}, 0.04);  // beyond 800 N m
+  const auto fb = e.on_sync(can::SyncMsg{3}, 0.08);
+  EXPECT_TRUE(fb->status & can::kStatusCommandRefused);
+  EXPECT_TRUE(fb->status & can::kStatusEnabled);  // refused, not faulted
+  e.on_command(can::CommandMsg{2.0, 0.0, can::kControlEnable, 3}, 0.08);
+  EXPECT_FALSE(e.on_sync(can::SyncMsg{4}, 0.12)->status & can::kStatusCommandRefused);
+  EXPECT_EQ(e.stats().commands_refused, 1u);
+}
+
+TEST(EmulatorCore, BurstsDropExactlyTheirCycles) {
+  EmulatorConfig c = config();
+  c.faults.burst_start_s = 1.0;  // cycle 25
+  c.faults.burst_cycles = 3;
+  c.faults.burst_every_s = 2.0;  // cycles 25-27, 75-77, 125-127, ...
+  c.watchdog_cycles = 0;
+  EmulatorCore e(c);
+  for (int k = 0; k < 200; ++k) {
+    const auto counter = static_cast<std::uint8_t>(k % 240 + 1);
+    const bool dropped = !e.on_sync(can::SyncMsg{counter}, k * 0.04).has_value();
+    const int phase = (k - 25) % 50;
+    ASSERT_EQ(dropped, k >= 25 && phase < 3) << k;
+    e.on_command(can::CommandMsg{0.0, 0.0, can::kControlEnable, counter}, k * 0.04);
+  }
+  EXPECT_EQ(e.stats().feedback_dropped, 12u);
+  c.faults.burst_every_s = 0.0;  // once
+  EmulatorCore once(c);
+  int n = 0;
+  for (int k = 0; k < 200; ++k) n += !once.on_sync(can::SyncMsg{1}, k * 0.04).has_value();
+  EXPECT_EQ(n, 3);
+}
+
 }  // namespace
 }  // namespace wtsim::emulator

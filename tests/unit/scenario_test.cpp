@@ -86,6 +86,57 @@ TEST(Scenario, EveryDocumentedKeyIsSettable) {
   EXPECT_EQ(s.wind.mean_mps, 9.0);
 }
 
+TEST(Scenario, ProtectionPlantAndFaultKeys) {
+  const Scenario s = load_scenario(
+      kTable1, {"protection.torque_limit_nm=300", "protection.torque_rate_limit_nmps=1000",
+                "protection.max_saturated_cycles=10", "protection.overspeed_radps=250",
+                "protection.underspeed_radps=-5", "protection.max_missing_feedback=7",
+                "protection.frozen_sensor_cycles=12", "protection.frozen_min_change_radps=0.5",
+                "protection.fault_ramp_s=1.5", "plant.inertia_kgm2=0.8", "plant.delay.k0=5",
+                "plant.delay.lambda=0.25", "emulator.faults.burst_start_s=3",
+                "emulator.faults.burst_cycles=4", "emulator.faults.burst_every_s=2",
+                "emulator.faults.corrupt_frame_fraction=0.2"});
+  const control::ProtectionConfig& p = s.controller.protection;
+  EXPECT_EQ(p.torque_limit_nm, 300.0);
+  EXPECT_EQ(p.torque_rate_limit_nmps, 1000.0);
+  EXPECT_EQ(p.max_saturated_cycles, 10);
+  EXPECT_EQ(p.overspeed_radps, 250.0);
+  EXPECT_EQ(p.underspeed_radps, -5.0);
+  EXPECT_EQ(p.max_missing_feedback, 7);
+  EXPECT_EQ(p.frozen_sensor_cycles, 12);
+  EXPECT_EQ(p.frozen_min_change_radps, 0.5);
+  EXPECT_EQ(p.fault_ramp_s, 1.5);
+  // The plant goes to the emulator; the design keeps bench.*.
+  const emulator::EmulatorConfig e = emulator_config(s, initial_operating_point(s));
+  EXPECT_EQ(e.inertia_kgm2, 0.8);
+  EXPECT_DOUBLE_EQ(e.delay_s, 5.25 * 0.04);
+  EXPECT_EQ(s.controller.design.shaft_inertia_kgm2, 0.72);
+  EXPECT_EQ(s.controller.design.delay_cycles, 4);
+  EXPECT_EQ(e.faults.burst_start_s, 3.0);
+  EXPECT_EQ(e.faults.burst_cycles, 4);
+  EXPECT_EQ(e.faults.burst_every_s, 2.0);
+  EXPECT_EQ(e.faults.corrupt_frame_fraction, 0.2);
+  // Without a plant key the plant is the design.
+  const Scenario d = load_scenario(kTable1);
+  EXPECT_DOUBLE_EQ(plant_delay_s(d), d.controller.design.delay_s());
+
+  EXPECT_THAT(error_of(kTable1, {"protection.underspeed_radps=300"}),
+              HasSubstr("key 'protection.underspeed_radps': found '300'"));
+  EXPECT_THAT(error_of(kTable1, {"protection.torque_limit_nm=0"}),
+              HasSubstr("key 'protection.torque_limit_nm': found '0', expected a number in (0,"));
+  EXPECT_THAT(error_of(kTable1, {"protection.max_missing_feedback=0"}),
+              HasSubstr("key 'protection.max_missing_feedback': found '0'"));
+  EXPECT_THAT(error_of(kTable1, {"protection.fault_ramp_s=.nan"}), HasSubstr("found '.nan'"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay.lambda=1"}),
+              HasSubstr("key 'plant.delay.lambda': found '1', expected a number in [0, 1)"));
+  EXPECT_THAT(error_of(kTable1, {"plant.typo=1"}), HasSubstr("unknown key 'plant.typo'"));
+  EXPECT_THAT(error_of(kTable1, {"emulator.faults.corrupt_frame_fraction=0.1", "bench.bus=ideal"}),
+              HasSubstr("use bench.bus: can"));
+  EXPECT_THAT(
+      error_of(kTable1, {"emulator.faults.burst_cycles=30", "emulator.faults.burst_every_s=1"}),
+      HasSubstr("longer than burst_cycles periods"));
+}
+
 TEST(Scenario, ErrorsNameFileLineColumnAndKey) {
   TempDir dir;
   std::string text = kMinimal;

@@ -27,6 +27,9 @@ struct CommandMsg {
 inline constexpr std::uint8_t kStatusEnabled = 0x01;
 inline constexpr std::uint8_t kStatusFault = 0x02;
 inline constexpr std::uint8_t kStatusWatchdog = 0x04;
+// The drive refused the last command it got (out of its range or not finite): set until it
+// takes one.
+inline constexpr std::uint8_t kStatusCommandRefused = 0x08;
 
 struct FeedbackMsg {
   double speed_radps = 0.0;

@@ -7,7 +7,8 @@
 //      missing; missing feedback holds the last good one (counted); max_missing_feedback
 //      cycles in a row without a good one is a fault (feedback_missing).
 //   2. trips on the held speed: above overspeed_radps or below underspeed_radps; a drive that
-//      reports a fault (latched on its side); a frozen sensor (the speed bit-for-bit unchanged
+//      reports a fault (latched on its side) or that it refused a command (the two sides
+//      disagree on the limits); a frozen sensor (the speed bit-for-bit unchanged
 //      over frozen_sensor_cycles good feedbacks while the drive reported enough net torque to
 //      change it by frozen_min_change_radps: sum |tau_k| T / J_s).
 //   3. the computed command: a non-finite value anywhere (wind, aerodynamics, generator law,
@@ -33,6 +34,7 @@ enum class FaultCause : std::uint8_t {
   kNone = 0,
   kFeedbackMissing,
   kDriveFault,
+  kCommandRefused,
   kOverspeed,
   kUnderspeed,
   kSensorFrozen,
@@ -42,8 +44,8 @@ enum class FaultCause : std::uint8_t {
   kStopRequested,  // an operator's stop (SIGINT/SIGTERM), raised by the real-time harness
 };
 
-// "none", "feedback_missing", "drive_fault", "overspeed", "underspeed", "sensor_frozen",
-// "non_finite", "torque_saturated", "overruns", "stop_requested".
+// "none", "feedback_missing", "drive_fault", "command_refused", "overspeed", "underspeed",
+// "sensor_frozen", "non_finite", "torque_saturated", "overruns", "stop_requested".
 std::string_view to_string(FaultCause c);
 
 struct ProtectionConfig {

@@ -93,6 +93,7 @@ class EmulatorCore {
   double last_cmd_t_ = 0.0;
   bool armed_ = false;  // the watchdog runs from the first valid command on
   bool fault_ = false;
+  bool refused_ = false;  // the last command was refused (reported in the status)
   double frozen_speed_ = 0.0;
   bool frozen_ = false;
   std::mt19937_64 rng_;

@@ -42,6 +42,7 @@ struct Metrics {
   double hf_speed_dev_rms_radps_raw = 0.0;  // high-pass of (bench - raw reference)
   double ref_acc_rms = 0.0;
   int cycles = 0;
+  int evaluated_cycles = 0;  // after the settling time: those the deviations are taken over
 };
 
 // Zero-phase first-order low-pass (forward and backward) at cutoff_hz, sampled at dt.

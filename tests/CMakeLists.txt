@@ -48,6 +48,14 @@ file(GLOB_RECURSE WTSIM_FORMATTED_SOURCES CONFIGURE_DEPENDS
 add_test(NAME clang_format_applied
          COMMAND ${CLANG_FORMAT} --dry-run --Werror ${WTSIM_FORMATTED_SOURCES})
 
+# clang-tidy with the committed .clang-tidy, clean on every source (the plain builds only: the
+# sanitizer and fuzz flags are not what the checks should judge).
+if(NOT WTSIM_SANITIZE AND NOT WTSIM_FUZZ)
+  add_test(NAME clang_tidy_clean
+           COMMAND ${PROJECT_SOURCE_DIR}/tools/run-clang-tidy ${CMAKE_BINARY_DIR})
+  set_tests_properties(clang_tidy_clean PROPERTIES LABELS lint TIMEOUT 1800)
+endif()
+
 # End-to-end: the real pair on a real vcan0, inside the VM harness (every run), and directly on
 # the host when its kernel has vcan (skipped, with the reason printed, otherwise).
 add_test(NAME e2e_vcan_pair_vm

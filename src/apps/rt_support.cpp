@@ -19,7 +19,7 @@ extern "C" void on_stop(int) {
 }
 
 std::int64_t realtime_ns() noexcept {
-  timespec ts;
+  timespec ts{};
   clock_gettime(CLOCK_REALTIME, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
@@ -104,7 +104,7 @@ void BackgroundWriter::start() {
   // A small stack: under mlockall every byte of it stays locked.
   pthread_attr_t attr;
   pthread_attr_init(&attr);
-  pthread_attr_setstacksize(&attr, 256 * 1024);
+  pthread_attr_setstacksize(&attr, std::size_t{256} * 1024);
   const int e = pthread_create(
       &thread_, &attr,
       [](void* self) -> void* {
@@ -154,7 +154,7 @@ void BackgroundWriter::drain() {
     std::fwrite(buf, 1, static_cast<std::size_t>(n), bus_log_);
     wrote = true;
   }
-  LogEvent e;
+  LogEvent e{};
   while (events_.try_pop(e)) {
     if (e.kind == LogEvent::kNote) continue;
     if (e.kind == LogEvent::kTrip) {
@@ -218,7 +218,7 @@ rt::RtStatus enter_realtime_for(int priority, int cpu, bool best_effort) {
   req.priority = priority;
   req.cpu = cpu;
   req.best_effort = best_effort;
-  const rt::RtStatus st = rt::enter_realtime(req);
+  rt::RtStatus st = rt::enter_realtime(req);
   if (st.best_effort) spdlog::warn("{}", st.warning);
   return st;
 }

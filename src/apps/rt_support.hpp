@@ -31,7 +31,7 @@ extern std::atomic<bool> g_stop;
 void install_stop_signals();
 
 struct LoggedFrame {
-  std::int64_t realtime_ns;
+  std::int64_t realtime_ns = 0;
   can::Frame frame;
 };
 
@@ -68,10 +68,10 @@ struct LogEvent {
 
 struct RtRecord {
   control::ControlRecord rec;
-  double wakeup_latency_us;
-  double sync_to_command_us;
-  double compute_us;
-  bool feedback_ok;
+  double wakeup_latency_us = 0.0;
+  double sync_to_command_us = 0.0;
+  double compute_us = 0.0;
+  bool feedback_ok = false;
 };
 
 class BackgroundWriter {

@@ -125,7 +125,10 @@ GroupSpec read_group(const MapReader& g, const std::string& file, bool matrix_al
         g.fail_node(kv.second, g.key_path("matrix") + "." + key, "a non-empty list of values");
       }
       std::vector<Setting> choices;
-      for (const auto& v : kv.second) choices.push_back({key, v, mark_of(file, v)});
+      for (std::size_t i = 0; i < kv.second.size(); ++i) {
+        const YAML::Node v = kv.second[i];
+        choices.push_back({key, v, mark_of(file, v)});
+      }
       spec.matrix.emplace_back(key, std::move(choices));
     }
   } else if (matrix_allowed) {

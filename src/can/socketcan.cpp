@@ -18,7 +18,7 @@ namespace wtsim::can {
 namespace {
 
 std::int64_t now_ns() noexcept {
-  timespec ts;
+  timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
@@ -80,6 +80,7 @@ SocketCanTransport::SocketCanTransport(const std::string& interface,
     fail("the interface is not up");
   }
   std::vector<can_filter> filters;
+  filters.reserve(ids.size());
   for (std::uint32_t id : ids) filters.push_back({id, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG});
   if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
                    static_cast<socklen_t>(filters.size() * sizeof(can_filter))) < 0) {
@@ -174,11 +175,11 @@ RecvStatus SocketCanTransport::receive(Frame& f, std::int64_t deadline_ns,
     rx_time_ns = 0;
     for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
       if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMPNS) {
-        timespec ts;
+        timespec ts{};
         std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
         rx_time_ns = static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
       } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
-        std::uint32_t drops;
+        std::uint32_t drops = 0;
         std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
         stats_.rx_overflow_drops = drops;
         last_overflow_ = drops;

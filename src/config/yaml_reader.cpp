@@ -140,8 +140,8 @@ bool Range::contains(double v) const {
   return true;
 }
 
-MapReader::MapReader(YAML::Node node, std::string path, std::shared_ptr<const Context> ctx)
-    : node_(std::move(node)), path_(std::move(path)), ctx_(std::move(ctx)) {}
+MapReader::MapReader(const YAML::Node& node, std::string path, std::shared_ptr<const Context> ctx)
+    : node_(node), path_(std::move(path)), ctx_(std::move(ctx)) {}
 
 MapReader MapReader::document(const YAML::Node& root, const std::string& file,
                               Overrides overridden) {
@@ -327,7 +327,7 @@ YAML::Node MapReader::raw(const std::string& key) const {
 }
 
 std::string MapReader::path_value(const std::string& key) const {
-  const std::string v = string(key);
+  std::string v = string(key);
   const std::filesystem::path p(v);
   if (p.is_absolute()) return v;
   return (std::filesystem::path(ctx_->file).parent_path() / p).lexically_normal().string();

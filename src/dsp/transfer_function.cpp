@@ -99,7 +99,7 @@ std::vector<std::complex<double>> poly_roots_in_z(const Poly& a, std::size_t ord
 
 TransferFunction::TransferFunction(double gain) : TransferFunction(Poly{gain}, Poly{1.0}) {}
 
-TransferFunction::TransferFunction(Poly num, Poly den) {
+TransferFunction::TransferFunction(const Poly& num, const Poly& den) {
   require_finite(num, "numerator");
   require_finite(den, "denominator");
   if (den[0] == 0.0) {

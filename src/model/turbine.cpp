@@ -9,7 +9,7 @@
 
 namespace wtsim::model {
 
-Turbine::Turbine(TurbineParams p) : p_(std::move(p)) {
+Turbine::Turbine(TurbineParams p) : p_(std::move(p)), cp_max_(0.0), tsr_opt_(0.0) {
   auto positive = [](double v, const char* name) {
     if (!std::isfinite(v) || v <= 0.0) {
       throw ParameterError(std::string("invalid turbine parameter ") + name + " = " +

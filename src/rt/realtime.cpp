@@ -21,7 +21,7 @@ namespace {
 }  // namespace
 
 std::int64_t monotonic_ns() noexcept {
-  timespec ts;
+  timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }

@@ -81,7 +81,7 @@ RunResult run_offline(const config::Scenario& s) {
     drive.pump(0, [t] { return t; });
 
     // References at t_k.
-    double w_raw, w_aligned;
+    double w_raw = 0.0, w_aligned = 0.0;
     if (wind_input) {
       ref_raw->advance_to(t);
       ref_aligned->advance_to(t);

@@ -57,7 +57,7 @@ class MapReader {
     std::string file;
     Overrides overridden;
   };
-  MapReader(YAML::Node node, std::string path, std::shared_ptr<const Context> ctx);
+  MapReader(const YAML::Node& node, std::string path, std::shared_ptr<const Context> ctx);
   // The top-level document of a file.
   static MapReader document(const YAML::Node& root, const std::string& file,
                             Overrides overridden = {});

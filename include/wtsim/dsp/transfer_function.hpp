@@ -29,7 +29,7 @@ class TransferFunction {
   explicit TransferFunction(double gain = 1.0);
   // num(z^-1) / den(z^-1); den[0] must be non-zero (causal), all coefficients finite.
   // The result is normalised to den[0] = 1. Throws std::invalid_argument otherwise.
-  TransferFunction(Poly num, Poly den);
+  TransferFunction(const Poly& num, const Poly& den);
 
   const Poly& num() const { return num_; }
   const Poly& den() const { return den_; }

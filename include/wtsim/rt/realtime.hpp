@@ -17,7 +17,7 @@ struct RtRequest {
   int priority = 80;  // SCHED_FIFO
   int cpu = -1;       // pin the calling thread; -1: no pinning
   bool best_effort = false;
-  std::size_t stack_prefault_bytes = 512 * 1024;
+  std::size_t stack_prefault_bytes = std::size_t{512} * 1024;
 };
 
 struct RtStatus {

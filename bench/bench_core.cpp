@@ -1,10 +1,13 @@
-// Cost of the per-cycle work: a filter step and a strategy step.
+// Cost of the per-cycle work: a filter step, a strategy step, a whole controller-core cycle
+// (turbine, wind, strategy and protection) and an emulator cycle of the shaft.
 // Run: build/release/bench/wtsim_bench_core
 
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 
+#include "wtsim/config/scenario.hpp"
+#include "wtsim/control/controller_core.hpp"
 #include "wtsim/control/strategy.hpp"
 #include "wtsim/dsp/iir_filter.hpp"
 #include "wtsim/model/plant.hpp"
@@ -40,6 +43,27 @@ void BM_StrategyStep(benchmark::State& state) {
   state.SetLabel(std::string(wtsim::control::to_string(kind)));
 }
 BENCHMARK(BM_StrategyStep)->DenseRange(0, 3);
+
+void BM_ControllerCoreCycle(benchmark::State& state) {
+  // The Table 1 scenario's core: Kaimal wind, MPPT turbine, suppressor at M = 10, protection on.
+  const wtsim::config::Scenario s =
+      wtsim::config::load_scenario(WTSIM_SOURCE_DIR "/config/scenarios/table1.yaml");
+  const wtsim::model::Turbine turbine(s.turbine);
+  const wtsim::model::Wind wind = wtsim::model::Wind::build(s.wind, s.duration_s);
+  wtsim::control::ControllerCore core(s.controller, &turbine, &wind);
+  const double w0 = wtsim::config::initial_operating_point(s).speed_radps;
+  core.reset(0.0, w0);
+  wtsim::control::ControlRecord rec;
+  int k = 0;
+  for (auto _ : state) {
+    const double t = 0.04 * (k % 7000);
+    const wtsim::can::FeedbackMsg fb{w0 + 1e-3 * std::sin(0.1 * k), 1.0, 1, 1};
+    benchmark::DoNotOptimize(core.step(fb, true, t, rec));
+    ++k;
+  }
+  if (core.faulted()) state.SkipWithError("the core tripped");
+}
+BENCHMARK(BM_ControllerCoreCycle);
 
 void BM_ContinuousPlantCycle(benchmark::State& state) {
   // One 40 ms cycle of the shaft with 1 ms sub-steps and one command scheduled.

@@ -24,4 +24,11 @@ BENCHMARK(BM_OfflineRun)->Arg(300)->Arg(3000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  wtsim::sim::keep_freed_memory_between_runs();  // as wtsim simulate and campaign do
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

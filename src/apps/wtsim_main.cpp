@@ -1,4 +1,4 @@
-// wtsim: the offline tool (analyze now; simulate and campaign build on the same library).
+// wtsim: the offline tool: analyze, simulate, campaign.
 
 #include <CLI/CLI.hpp>
 #include <exception>
@@ -7,8 +7,10 @@
 #include "analyze_command.hpp"
 #include "campaign_command.hpp"
 #include "simulate_command.hpp"
+#include "wtsim/sim/offline_bench.hpp"
 
 int main(int argc, char** argv) {
+  wtsim::sim::keep_freed_memory_between_runs();
   CLI::App app{"wtsim: wind-turbine emulation on a motor test bench, with inertia compensation"};
   app.require_subcommand(1);
   wtsim::apps::add_analyze_command(app);

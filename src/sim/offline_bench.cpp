@@ -1,5 +1,7 @@
 #include "wtsim/sim/offline_bench.hpp"
 
+#include <malloc.h>
+
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -165,6 +167,11 @@ RunResult run_offline(const config::Scenario& s) {
   r.metrics.commands_refused = emu.stats().commands_refused;
   r.metrics.watchdog_trips = emu.stats().watchdog_trips;
   return r;
+}
+
+void keep_freed_memory_between_runs() {
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);  // keep up to 512 MiB of freed memory
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);   // the largest allowed: a run's buffers stay on the heap
 }
 
 const char* control_record_csv_header() {

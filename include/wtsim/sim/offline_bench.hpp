@@ -34,6 +34,11 @@ struct RunResult {
 // Throws std::runtime_error on a scenario that cannot be built (e.g. a wind file too short).
 RunResult run_offline(const config::Scenario& s);
 
+// For a process that does run after run (wtsim simulate/campaign, the benchmark): glibc's
+// malloc keeps what a run frees for the next, instead of returning it to the kernel and taking
+// page faults again (measured: a third of a 300 s run's wall time). Call once, before the runs.
+void keep_freed_memory_between_runs();
+
 // The columns of one cycle's control record, time first, units in the names: the first columns
 // of every telemetry CSV, offline and real time.
 const char* control_record_csv_header();

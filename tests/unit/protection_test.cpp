@@ -293,6 +293,17 @@ TEST(Protection, ResetReinitialisesFiltersAndClearsTheDrive) {
   EXPECT_EQ(r.core.protection_stats().resets, 1u);
 }
 
+TEST(Protection, DriveResetBitGoesOutOnceWithoutAFault) {
+  // wtsim-controller --reset-drive-fault: the first command asks the drive to clear its latched
+  // fault; the controller itself was not faulted and runs on.
+  Runner r(linear(10.0, 1.0));
+  r.core.request_drive_reset();
+  EXPECT_EQ(r.cycle(0, feedback(1.0)).control, can::kControlEnable | can::kControlResetFault);
+  EXPECT_EQ(r.cycle(1, feedback(1.0)).control, can::kControlEnable);
+  EXPECT_FALSE(r.core.faulted());
+  EXPECT_EQ(r.core.protection_stats().resets, 0u);
+}
+
 TEST(Protection, CycleAllocatesNothing) {
   ControllerConfig c = linear(100.0, 1.0, StrategyKind::kSuppressor);
   c.protection.torque_limit_nm = 50.0;

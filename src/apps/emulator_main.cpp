@@ -39,8 +39,7 @@ int run(const Options& o) {
   apps::BackgroundWriter writer("", o.bus_log, o.interface, 1024);
   // Injected bus corruption (emulator.faults.corrupt_frame_fraction) sits between the codec and
   // the socket, so the bus log shows the frames as they went out.
-  can::CorruptingTransport wire(socket, ec.faults.corrupt_frame_fraction,
-                                ec.faults.seed ^ 0x9E3779B97F4A7C15ULL);
+  can::CorruptingTransport wire(socket, ec.faults.corrupt_frame_fraction, ec.faults.seed);
   apps::LoggingTransport logged(wire, writer.frames());
   can::FrameLink link(logged, codec);
   emulator::EmulatorNode node(core, link);

@@ -95,8 +95,8 @@ GroupSpec read_group(const MapReader& g, const std::string& file, bool matrix_al
     x.present = true;
     x.outcome = e->choice("outcome", {"completed", "tripped", "diverged"});
     std::vector<std::string> causes;
-    for (int c = 1; c <= static_cast<int>(control::FaultCause::kStopRequested); ++c) {
-      causes.emplace_back(control::to_string(static_cast<control::FaultCause>(c)));
+    for (const control::FaultCause c : control::kAllFaultCauses) {
+      causes.emplace_back(control::to_string(c));
     }
     if (e->has("fault")) x.fault = e->choice("fault", causes);
     if (e->has("fault_at_s")) {
@@ -566,6 +566,11 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
   std::vector<json> rows;
   for (const Run& r : c.runs) {
     if (auto j = read_result(out / "runs" / r.id / "result.json", r.fingerprint)) {
+      std::string why;
+      if (!meets(r.expect, (*j)["metrics"], &why)) {
+        ++oc.unexpected;
+        std::fprintf(stderr, "run %s does not behave as expected: %s\n", r.id.c_str(), why.c_str());
+      }
       rows.push_back(std::move(*j));
     }
   }
@@ -585,16 +590,6 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
   }
   io::write_file_atomically(out / "report.md",
                             report_md(c, rows, c.runs.size() - rows.size(), out));
-  for (const json& r : rows) {
-    for (const Run& run : c.runs) {
-      std::string why;
-      if (run.id == r["id"].get<std::string>() && !meets(run.expect, r["metrics"], &why)) {
-        ++oc.unexpected;
-        std::fprintf(stderr, "run %s does not behave as expected: %s\n", run.id.c_str(),
-                     why.c_str());
-      }
-    }
-  }
   return oc;
 }
 

@@ -76,13 +76,17 @@ void ControllerCore::reset(double t0, double speed0) noexcept {
   strategy_.reset(delta_torque(t0, speed0), speed0);
   good_ = can::FeedbackMsg{};
   good_.speed_radps = speed0;
-  missing_in_row_ = frozen_in_row_ = 0;
-  limited_level_ = 0.0;
-  frozen_expected_change_ = 0.0;
+  clear_counters();
   have_sent_ = false;
 }
 
-void ControllerCore::latch(FaultCause cause, double t) noexcept {
+void ControllerCore::clear_counters() noexcept {
+  missing_in_row_ = frozen_in_row_ = 0;
+  limited_level_ = 0.0;
+  frozen_expected_change_ = 0.0;
+}
+
+void ControllerCore::raise_fault(FaultCause cause, double t) noexcept {
   if (faulted()) return;  // the first cause is kept
   fault_ = cause;
   fault_t_ = t;
@@ -93,10 +97,6 @@ void ControllerCore::latch(FaultCause cause, double t) noexcept {
   ++pstats_.faults;
 }
 
-void ControllerCore::raise_fault(FaultCause cause, double t) noexcept {
-  latch(cause, t);
-}
-
 bool ControllerCore::reset_fault(double t) noexcept {
   if (!faulted()) return false;
   fault_ = FaultCause::kNone;
@@ -104,9 +104,7 @@ bool ControllerCore::reset_fault(double t) noexcept {
   // The steady state at the present operating point: no history from before the fault (a NaN
   // in a filter state included) reaches the next command.
   strategy_.reset(delta_torque(t, good_.speed_radps), good_.speed_radps);
-  missing_in_row_ = frozen_in_row_ = 0;
-  limited_level_ = 0.0;
-  frozen_expected_change_ = 0.0;
+  clear_counters();
   reset_pending_ = true;
   ++pstats_.resets;
   return true;
@@ -131,14 +129,15 @@ bool ControllerCore::check_feedback(const can::FeedbackMsg& fb, bool fresh, doub
     ++missing_in_row_;
     ++pstats_.feedback_held;
   }
-  if (missing_in_row_ >= p.max_missing_feedback) latch(FaultCause::kFeedbackMissing, t);
-  if (valid && (fb.status & can::kStatusFault)) latch(FaultCause::kDriveFault, t);
-  if (valid && (fb.status & can::kStatusCommandRefused)) latch(FaultCause::kCommandRefused, t);
-  if (good_.speed_radps > p.overspeed_radps) latch(FaultCause::kOverspeed, t);
-  if (good_.speed_radps < p.underspeed_radps) latch(FaultCause::kUnderspeed, t);
+  if (missing_in_row_ >= p.max_missing_feedback) raise_fault(FaultCause::kFeedbackMissing, t);
+  if (valid && (fb.status & can::kStatusFault)) raise_fault(FaultCause::kDriveFault, t);
+  if (valid && (fb.status & can::kStatusCommandRefused))
+    raise_fault(FaultCause::kCommandRefused, t);
+  if (good_.speed_radps > p.overspeed_radps) raise_fault(FaultCause::kOverspeed, t);
+  if (good_.speed_radps < p.underspeed_radps) raise_fault(FaultCause::kUnderspeed, t);
   if (p.frozen_sensor_cycles > 0 && frozen_in_row_ >= p.frozen_sensor_cycles &&
       frozen_expected_change_ >= p.frozen_min_change_radps) {
-    latch(FaultCause::kSensorFrozen, t);
+    raise_fault(FaultCause::kSensorFrozen, t);
   }
   return valid;
 }
@@ -172,7 +171,7 @@ can::CommandMsg ControllerCore::ramp_down() noexcept {
   ++ramp_cycles_;
   const double x = ramp > 0.0 ? 1.0 - ramp_cycles_ * c_.design.period_s / ramp : 0.0;
   can::CommandMsg m{0.0, 0.0, 0, 0};
-  if (x > 1e-9 && !stopped_) {
+  if (x > 1e-9) {
     m = {ramp_drive_ * x, ramp_generator_ * x, can::kControlEnable, 0};
   } else {
     stopped_ = true;
@@ -210,7 +209,7 @@ can::CommandMsg ControllerCore::step(const can::FeedbackMsg& fb, bool fresh, dou
     if (!std::isfinite(rec.wind_mps) || !std::isfinite(rec.aero_torque_nm) ||
         !std::isfinite(generator) || !std::isfinite(u) || !std::isfinite(rec.accel_radps2) ||
         !std::isfinite(drive)) {
-      latch(FaultCause::kNonFinite, t);
+      raise_fault(FaultCause::kNonFinite, t);
     } else {
       cmd = limit(drive, generator, rec);
       running = true;
@@ -220,7 +219,7 @@ can::CommandMsg ControllerCore::step(const can::FeedbackMsg& fb, bool fresh, dou
   // Limited too long: this command goes out, the ramp starts from it in the next cycle.
   const int max_limited = c_.protection.max_saturated_cycles;
   if (running && max_limited > 0 && limited_level_ >= max_limited) {
-    latch(FaultCause::kTorqueSaturated, t);
+    raise_fault(FaultCause::kTorqueSaturated, t);
   }
   if (faulted()) rec.flags |= kRecordFaulted;
   rec.fault = fault_;

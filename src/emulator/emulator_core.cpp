@@ -2,15 +2,11 @@
 
 #include <cmath>
 
+#include "wtsim/model/random.hpp"
+
 namespace wtsim::emulator {
-namespace {
 
-// Uniform in [0, 1) from the raw generator output: the same on every platform.
-double uniform01(std::mt19937_64& rng) noexcept {
-  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
-}
-
-}  // namespace
+using model::uniform01;
 
 EmulatorCore::EmulatorCore(const EmulatorConfig& c)
     : c_(c),

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "wtsim/model/random.hpp"
+
 namespace wtsim::model {
 namespace {
 
@@ -94,8 +96,8 @@ std::vector<double> kaimal_series(std::size_t n, double dt, double mean_mps, dou
   for (std::size_t m = 1; m <= n / 2; ++m) {
     const double f = static_cast<double>(m) * df;
     const double amp = std::sqrt(2.0 * kaimal_psd(f, sigma, length_scale_m, mean_mps) * df);
-    // Uniform phase in [0, 2 pi) from the top 53 bits: the same on every platform.
-    const double u = static_cast<double>(rng() >> 11) * 0x1.0p-53;
+    // Uniform phase in [0, 2 pi), the same on every platform.
+    const double u = uniform01(rng);
     const std::complex<double> c = std::polar(amp / 2.0, 2.0 * std::numbers::pi * u);
     spec[m] = c;
     if (m != n / 2) spec[n - m] = std::conj(c);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <utility>
 
 namespace wtsim::sim {
 
@@ -45,8 +46,8 @@ std::vector<double> highpass(const std::vector<double>& x, double dt, double fc)
 
 }  // namespace
 
-Metrics compute_metrics(const MetricInputs& in) {
-  Metrics m;
+Metrics compute_metrics(const MetricInputs& in, Metrics base) {
+  Metrics m = std::move(base);
   m.cycles = static_cast<int>(in.speed->size());
   const std::size_t s = in.settle_samples;
   m.evaluated_cycles = in.speed->size() > s ? static_cast<int>(in.speed->size() - s) : 0;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <utility>
 
 #include "wtsim/can/corrupting_transport.hpp"
 #include "wtsim/can/in_process_bus.hpp"
@@ -44,8 +45,7 @@ RunResult run_offline(const config::Scenario& s) {
   const can::Codec codec(s.can);
   // The drive's frames pass the fault injector (a no-op at fraction 0).
   const emulator::FaultInjection& faults = s.emulator.faults;
-  can::CorruptingTransport drv_wire(frames.drive(), faults.corrupt_frame_fraction,
-                                    faults.seed ^ 0x9E3779B97F4A7C15ULL);
+  can::CorruptingTransport drv_wire(frames.drive(), faults.corrupt_frame_fraction, faults.seed);
   can::FrameLink ctl_frames(frames.controller(), codec), drv_frames(drv_wire, codec);
   can::Link& ctl_link = s.bus_codec ? static_cast<can::Link&>(ctl_frames) : ideal.controller();
   can::Link& drv_link = s.bus_codec ? static_cast<can::Link&>(drv_frames) : ideal.drive();
@@ -140,7 +140,16 @@ RunResult run_offline(const config::Scenario& s) {
     speed.push_back(rec.speed_radps);
     accel.push_back(rec.accel_radps2);
   }
-  const Metrics outcome = r.metrics;
+  Metrics& m = r.metrics;  // the outcome, so far; the counters and the deviations follow
+  const control::ProtectionStats& ps = controller.protection_stats();
+  m.feedback_held = ps.feedback_held;
+  m.feedback_invalid = ps.feedback_invalid;
+  m.limited_cycles = ps.limited_cycles;
+  m.feedback_stale = node.stats().feedback_stale;
+  m.frames_rejected = ctl_link.stats().rejected;
+  m.frames_corrupted = drv_wire.corrupted();
+  m.commands_refused = emu.stats().commands_refused;
+  m.watchdog_trips = emu.stats().watchdog_trips;
   MetricInputs in{period,
                   static_cast<std::size_t>(s.settle_s / period),
                   s.hf_cutoff_hz,
@@ -150,22 +159,7 @@ RunResult run_offline(const config::Scenario& s) {
                   &tel.ref_accel,
                   &tel.ref_aligned_speed,
                   &tel.ref_aligned_accel};
-  r.metrics = compute_metrics(in);
-  r.metrics.stable = outcome.stable;
-  r.metrics.diverged_at_s = outcome.diverged_at_s;
-  r.metrics.stop_reason = outcome.stop_reason;
-  r.metrics.outcome = outcome.outcome;
-  r.metrics.fault = outcome.fault;
-  r.metrics.fault_at_s = outcome.fault_at_s;
-  const control::ProtectionStats& ps = controller.protection_stats();
-  r.metrics.feedback_held = ps.feedback_held;
-  r.metrics.feedback_invalid = ps.feedback_invalid;
-  r.metrics.limited_cycles = ps.limited_cycles;
-  r.metrics.feedback_stale = node.stats().feedback_stale;
-  r.metrics.frames_rejected = ctl_link.stats().rejected;
-  r.metrics.frames_corrupted = drv_wire.corrupted();
-  r.metrics.commands_refused = emu.stats().commands_refused;
-  r.metrics.watchdog_trips = emu.stats().watchdog_trips;
+  m = compute_metrics(in, std::move(m));
   return r;
 }
 

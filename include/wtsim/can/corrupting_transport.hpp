@@ -12,6 +12,7 @@
 #include <random>
 
 #include "wtsim/can/transport.hpp"
+#include "wtsim/model/random.hpp"
 
 namespace wtsim::can {
 
@@ -19,12 +20,13 @@ inline constexpr std::uint32_t kForeignId = 0x7FE;
 
 class CorruptingTransport final : public Transport {
  public:
+  // seed: the scenario's fault seed, mixed so that this stream differs from the emulator's.
   CorruptingTransport(Transport& inner, double fraction, std::uint64_t seed)
-      : inner_(inner), fraction_(fraction), rng_(seed) {}
+      : inner_(inner), fraction_(fraction), rng_(seed ^ 0x9E3779B97F4A7C15ULL) {}
 
   SendStatus send(const Frame& f) noexcept override {
     Frame out = f;
-    if (fraction_ > 0.0 && static_cast<double>(rng_() >> 11) * 0x1.0p-53 < fraction_) {
+    if (fraction_ > 0.0 && model::uniform01(rng_) < fraction_) {
       ++corrupted_;
       switch (rng_() % 3) {
         case 0:

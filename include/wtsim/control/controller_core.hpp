@@ -62,8 +62,8 @@ class ControllerCore {
   // good one is held). The command is what goes on the bus.
   can::CommandMsg step(const can::FeedbackMsg& fb, bool fresh, double t,
                        ControlRecord& rec) noexcept;
-  // Real-time safe. Latches a fault from outside the core (the harness's overruns, a stop); the
-  // first cause is kept.
+  // Real-time safe. Latches a fault (the core's own checks, and from outside: the harness's
+  // overruns, a stop); the first cause is kept.
   void raise_fault(FaultCause cause, double t) noexcept;
   // Real-time safe. The explicit reset: leaves a latched fault, re-initialises the filters in the
   // steady state at (t, the last good speed), and sets the reset-fault bit in the next command
@@ -84,7 +84,7 @@ class ControllerCore {
   const Strategy& strategy() const { return strategy_; }
 
  private:
-  void latch(FaultCause cause, double t) noexcept;
+  void clear_counters() noexcept;
   // Updates the held feedback and latches feedback and speed faults; true when fb was good.
   bool check_feedback(const can::FeedbackMsg& fb, bool fresh, double t) noexcept;
   can::CommandMsg limit(double drive, double generator, ControlRecord& rec) noexcept;

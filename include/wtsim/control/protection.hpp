@@ -44,6 +44,13 @@ enum class FaultCause : std::uint8_t {
   kStopRequested,  // an operator's stop (SIGINT/SIGTERM), raised by the real-time harness
 };
 
+// Every cause a fault can latch with (not kNone).
+inline constexpr FaultCause kAllFaultCauses[] = {
+    FaultCause::kFeedbackMissing, FaultCause::kDriveFault,      FaultCause::kCommandRefused,
+    FaultCause::kOverspeed,       FaultCause::kUnderspeed,      FaultCause::kSensorFrozen,
+    FaultCause::kNonFinite,       FaultCause::kTorqueSaturated, FaultCause::kOverruns,
+    FaultCause::kStopRequested};
+
 // "none", "feedback_missing", "drive_fault", "command_refused", "overspeed", "underspeed",
 // "sensor_frozen", "non_finite", "torque_saturated", "overruns", "stop_requested".
 std::string_view to_string(FaultCause c);

@@ -61,7 +61,8 @@ struct MetricInputs {
   const std::vector<double>* ref_aligned_accel;
 };
 
-Metrics compute_metrics(const MetricInputs& in);
+// The deviation metrics of in, over base (what the run already recorded: its outcome, counters).
+Metrics compute_metrics(const MetricInputs& in, Metrics base = {});
 
 }  // namespace wtsim::sim
 

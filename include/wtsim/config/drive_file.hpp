@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "wtsim/canopen/drive_device.hpp"
 #include "wtsim/canopen/master.hpp"
 
 namespace wtsim::config {
@@ -43,5 +44,15 @@ struct DriveFile {
 // sets: "key.path=value" overrides, as for scenarios.
 DriveFile load_drive_file(const std::string& path, const std::vector<std::string>& sets = {});
 DriveFile read_drive_file(const YAML::Node& root, const std::string& path);
+
+// The emulated CiA 402 drive that answers this file exactly as a real one would have to: node id,
+// 0x6076 = round(1000 rated_torque_nm) mN·m, 0x6072 = max_torque_permille, the 0x606C unit (a
+// power of ten of min⁻¹, stated in 0x60A9), 0x1017 = heartbeat_ms, and the identity's vendor and
+// product when the file gives one. Its heartbeat consumer (0x1016:01) watches the master
+// (master_node) with master_consumer_ms (0: not watched). Throws ConfigError naming the file and
+// key when the file asks for what the emulated drive cannot be (a velocity unit that is not
+// 10^-6..10^3 min⁻¹, a rated torque beyond 0x6076's u32).
+canopen::DriveDeviceConfig emulated_device_config(const DriveFile& f, std::uint8_t master_node,
+                                                  std::uint16_t master_consumer_ms);
 
 }  // namespace wtsim::config

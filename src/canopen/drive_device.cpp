@@ -45,6 +45,12 @@ constexpr std::uint16_t kEmcyPdoTooLong = 0x8220;   // PDO length exceeded
 
 constexpr std::uint32_t kSyncCobIdValue = 0x00000080u;
 
+// CiA 301 abort code: data cannot be transferred or stored to the application because of local
+// control.
+constexpr std::uint32_t kAbortLocalControl = 0x08000021u;
+
+constexpr std::uint16_t kSwRemote = 0x0200;  // statusword bit 9
+
 EntrySpec var(std::string name, DataType t, Access a, bool mappable, std::int64_t def = 0) {
   EntrySpec s;
   s.name = std::move(name);
@@ -219,6 +225,7 @@ DriveDevice::DriveDevice(const DriveDeviceConfig& c)
       drive_(c.drive) {
   od_.set_write_hook(obj::kControlword, 0, WriteHook{&DriveDevice::on_controlword_write, this});
   od_.set_write_hook(obj::kModes, 0, WriteHook{&DriveDevice::on_mode_write, this});
+  od_.set_write_hook(obj::kTargetTorque, 0, WriteHook{&DriveDevice::on_target_write, this});
   od_.set_write_hook(obj::kQuickStopOption, 0, WriteHook{&DriveDevice::on_option_write, this});
   od_.set_write_hook(obj::kFaultReactionOption, 0, WriteHook{&DriveDevice::on_option_write, this});
   od_.set_write_hook(obj::kProducerHeartbeat, 0, WriteHook{&DriveDevice::on_producer_write, this});
@@ -233,8 +240,15 @@ DriveDevice::DriveDevice(const DriveDeviceConfig& c)
 std::uint32_t DriveDevice::on_controlword_write(void* self, const ObjectDictionary& /*od*/,
                                                 const WriteRequest& w) noexcept {
   auto& d = *static_cast<DriveDevice*>(self);
+  if (d.local_) return kAbortLocalControl;
   (void)d.drive_.on_controlword(static_cast<std::uint16_t>(w.as_u32()));
   return abort_code::kNone;
+}
+
+std::uint32_t DriveDevice::on_target_write(void* self, const ObjectDictionary& /*od*/,
+                                           const WriteRequest& /*w*/) noexcept {
+  const auto& d = *static_cast<const DriveDevice*>(self);
+  return d.local_ ? kAbortLocalControl : abort_code::kNone;
 }
 
 std::uint32_t DriveDevice::on_mode_write(void* self, const ObjectDictionary& /*od*/,
@@ -428,6 +442,16 @@ void DriveDevice::on_frame(const can::Frame& f, std::int64_t now_ns) noexcept {
 }
 
 void DriveDevice::handle_rpdo(const can::Frame& f) noexcept {
+  if (local_) {  // the controlword and the target come from the local side
+    for (const Rpdo& r : rpdo_) {
+      if (r.valid() && r.cob_id() == f.id) {
+        ++counters_.rpdo_refused_local;
+        return;
+      }
+    }
+    ++counters_.frames_ignored;
+    return;
+  }
   for (std::size_t i = 0; i < kPdoCount; ++i) {
     Rpdo& r = rpdo_[i];
     const PdoStatus s = r.on_frame(f);
@@ -496,6 +520,54 @@ void DriveDevice::poll(std::int64_t now_ns) noexcept {
     raise_fault(emcy_code::kHeartbeatError, now_ns);
   }
   update(now_ns);
+}
+
+// ---- local control ----
+
+void DriveDevice::set_local_control(bool on, std::int64_t now_ns) noexcept {
+  if (on == local_) return;
+  local_ = on;
+  if (on) {
+    for (auto& r : rpdo_) r.reset();  // a frame held for the next SYNC is the bus's: dropped
+  }
+  if (nmt_.state() == NmtState::kInitialisation) return;  // power_on() publishes
+  now_ns_ = now_ns;
+  update(now_ns);  // statusword bit 9
+}
+
+bool DriveDevice::local_command(std::uint16_t controlword, std::int16_t target_permille,
+                                std::int64_t now_ns) noexcept {
+  if (!local_ || nmt_.state() == NmtState::kInitialisation) return false;
+  now_ns_ = now_ns;
+  // As apply_rpdo() after an RPDO1 (0x6040, 0x6071) was unpacked at a SYNC.
+  (void)od_.set<std::uint16_t>(obj::kControlword, 0, controlword);
+  (void)od_.set<std::int16_t>(obj::kTargetTorque, 0, target_permille);
+  (void)drive_.on_controlword(controlword);
+  update(now_ns);
+  return true;
+}
+
+bool DriveDevice::local_mode(std::int8_t mode, std::int64_t now_ns) noexcept {
+  if (!local_ || nmt_.state() == NmtState::kInitialisation) return false;
+  if (!drive_.set_mode(mode)) return false;
+  now_ns_ = now_ns;
+  (void)od_.set<std::int8_t>(obj::kModes, 0, mode);
+  update(now_ns);
+  return true;
+}
+
+bool DriveDevice::local_enable(std::int64_t now_ns) noexcept {
+  if (!local_ || nmt_.state() == NmtState::kInitialisation) return false;
+  if (drive_.state() == DriveState::kOperationEnabled) return true;
+  // Drive402Master's path, one transition per call; it never resets a fault on its own.
+  const MasterStep m = Drive402Master{}.next(drive_.statusword(), DriveGoal::kOperationEnabled);
+  (void)local_command(m.controlword, 0, now_ns);
+  return drive_.state() == DriveState::kOperationEnabled;
+}
+
+std::uint16_t DriveDevice::statusword() const noexcept {
+  const std::uint16_t sw = drive_.statusword();
+  return local_ ? static_cast<std::uint16_t>(sw & ~kSwRemote) : sw;
 }
 
 // ---- the shaft ----
@@ -585,7 +657,7 @@ void DriveDevice::publish() noexcept {
   }
   signals_.internal_limit = limited_;
   drive_.set_signals(signals_);
-  const std::uint16_t sw = drive_.statusword();
+  const std::uint16_t sw = statusword();
   (void)od_.set<std::uint16_t>(obj::kStatusword, 0, sw);
   (void)od_.set<std::int8_t>(obj::kModesDisplay, 0, drive_.mode_display());
   (void)od_.set<std::uint16_t>(obj::kErrorCode, 0, drive_.error_code());

@@ -616,6 +616,218 @@ TEST_F(DriveDeviceTest, IgnoresSyncOutsideOperationalAndCountsMalformedOnes) {
   EXPECT_EQ(send(0x080, {0x05}).size(), 1u);  // with a counter
 }
 
+// ---- local control (the drive's own controller) ----
+
+// Statuswords under local control: bit 9 (remote) clear, bit 4 voltage enabled, bit 5 quick stop
+// where the state has it, bit 12 in Operation enabled with CST displayed.
+constexpr std::uint16_t kLocalSwitchOnDisabled = 0x0050;
+constexpr std::uint16_t kLocalReadyToSwitchOn = 0x0031;
+constexpr std::uint16_t kLocalSwitchedOn = 0x0033;
+constexpr std::uint16_t kLocalOperationEnabledCst = 0x1037;
+constexpr std::uint16_t kLocalFault = 0x0018;
+
+TEST_F(DriveDeviceTest, LocalControlWalksToOperationEnabledInCstAndMakesTheTargetTorque) {
+  dev->set_local_control(true, t);
+  EXPECT_TRUE(dev->local_control());
+  EXPECT_FALSE(dev->local_command(0x06, 0, t));  // not powered on yet
+  EXPECT_FALSE(dev->local_enable(t));
+  power_on();
+  EXPECT_EQ(dev->statusword(), kLocalSwitchOnDisabled);
+  ASSERT_TRUE(nmt(0x01).empty());
+
+  // One transition per call, as a master walks it: 0x0006, 0x0007, 0x000F.
+  EXPECT_FALSE(dev->local_enable(t));
+  EXPECT_EQ(dev->statusword(), kLocalReadyToSwitchOn);
+  EXPECT_EQ(dev->dictionary().value<std::uint16_t>(0x6040, 0), 0x0006);
+  EXPECT_FALSE(dev->local_enable(t));
+  EXPECT_EQ(dev->statusword(), kLocalSwitchedOn);
+  EXPECT_TRUE(dev->local_enable(t));
+  EXPECT_EQ(dev->drive_state(), DriveState::kOperationEnabled);
+  EXPECT_EQ(dev->statusword(), 0x0037);  // no mode selected yet: bit 12 clear
+  EXPECT_TRUE(dev->local_enable(t));     // already there: nothing more
+
+  // No mode, no torque; the local side selects CST (only what 0x6502 lists).
+  ASSERT_TRUE(dev->local_command(0x0F, 500, t));
+  EXPECT_EQ(dev->torque_command_nm(), 0.0);
+  EXPECT_FALSE(dev->local_mode(kModeCsv, t));
+  EXPECT_EQ(dev->dictionary().value<std::int8_t>(0x6060, 0), 0);
+  ASSERT_TRUE(dev->local_mode(kModeCst, t));
+  EXPECT_EQ(dev->dictionary().value<std::int8_t>(0x6061, 0), 10);
+  EXPECT_EQ(dev->statusword(), kLocalOperationEnabledCst);
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 10.0);  // 500 ‰ of 20 N·m, at once (no SYNC)
+
+  // The bus reads what the local side commands: 0x6040, 0x6071, 0x6041 by SDO, and the TPDO1.
+  EXPECT_EQ(sdo({0x40, 0x40, 0x60, 0x00, 0, 0, 0, 0}),
+            (Bytes{0x4B, 0x40, 0x60, 0x00, 0x0F, 0x00, 0, 0}));
+  EXPECT_EQ(sdo({0x40, 0x71, 0x60, 0x00, 0, 0, 0, 0}),
+            (Bytes{0x4B, 0x71, 0x60, 0x00, 0xF4, 0x01, 0, 0}));
+  EXPECT_EQ(sdo({0x40, 0x41, 0x60, 0x00, 0, 0, 0, 0}),
+            (Bytes{0x4B, 0x41, 0x60, 0x00, 0x37, 0x10, 0, 0}));
+  dev->set_actual(0.0, dev->torque_command_nm());
+  EXPECT_EQ(sync(), (std::vector<Sent>{{0x181, {0x37, 0x10, 0, 0, 0, 0, 0xF4, 0x01}}}));
+
+  ASSERT_TRUE(dev->local_command(0x0F, -250, t));
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), -5.0);
+  dev->set_actual(0.0, dev->torque_command_nm());  // -250 = 0xFF06
+  EXPECT_EQ(sync(), (std::vector<Sent>{{0x181, {0x37, 0x10, 0, 0, 0, 0, 0x06, 0xFF}}}));
+  ASSERT_TRUE(dev->local_command(0x07, -250, t));  // disable operation (5)
+  EXPECT_EQ(dev->statusword(), kLocalSwitchedOn);
+  EXPECT_EQ(dev->torque_command_nm(), 0.0);
+  EXPECT_TRUE(dev->local_enable(t));  // enable operation (4), with target 0
+  EXPECT_EQ(dev->torque_command_nm(), 0.0);
+  EXPECT_EQ(dev->dictionary().value<std::int16_t>(0x6071, 0), 0);
+}
+
+TEST_F(DriveDeviceTest, RefusesTheBusControlwordAndTargetWhileLocal) {
+  power_on();
+  sdo_ok({0x2F, 0x60, 0x60, 0x00, 0x0A, 0, 0, 0});
+  ASSERT_TRUE(nmt(0x01).empty());
+  EXPECT_FALSE(dev->local_command(0x06, 0, t));  // local control off: the bus's
+  EXPECT_FALSE(dev->local_mode(kModeCst, t));
+  rpdo1(0x06, 0);  // held for the next SYNC ...
+  dev->set_local_control(true, t);
+  EXPECT_EQ(sync_statusword(), kLocalSwitchOnDisabled);  // ... and dropped: not actuated
+
+  // Every RPDO is refused, counted, with no EMCY (even one of the wrong length).
+  EXPECT_TRUE(rpdo1(0x06, 300).empty());
+  EXPECT_TRUE(send(0x201, {0x06, 0x00}).empty());
+  EXPECT_EQ(dev->counters().rpdo_refused_local, 2u);
+  EXPECT_EQ(dev->counters().rpdo_length_errors, 0u);
+  EXPECT_EQ(sync_statusword(), kLocalSwitchOnDisabled);
+  EXPECT_EQ(dev->dictionary().value<std::int16_t>(0x6071, 0), 0);
+
+  // SDO writes of 0x6040 and 0x6071: abort 0x08000021 (local control); 0x6060 is still taken.
+  EXPECT_EQ(sdo({0x2B, 0x40, 0x60, 0x00, 0x06, 0x00, 0, 0}),
+            (Bytes{0x80, 0x40, 0x60, 0x00, 0x21, 0x00, 0x00, 0x08}));
+  EXPECT_EQ(sdo({0x2B, 0x71, 0x60, 0x00, 0x2C, 0x01, 0, 0}),
+            (Bytes{0x80, 0x71, 0x60, 0x00, 0x21, 0x00, 0x00, 0x08}));
+  EXPECT_EQ(dev->drive_state(), DriveState::kSwitchOnDisabled);
+  EXPECT_EQ(dev->dictionary().value<std::int16_t>(0x6071, 0), 0);
+  sdo_ok({0x2F, 0x60, 0x60, 0x00, 0x0A, 0, 0, 0});
+
+  // The local side enables and commands; the bus's disable voltage does nothing.
+  for (int k = 0; k < 3 && !dev->local_enable(t); ++k) {
+  }
+  ASSERT_TRUE(dev->local_command(0x0F, 500, t));
+  rpdo1(0x00, 0);
+  EXPECT_EQ(sync_statusword(), kLocalOperationEnabledCst);
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 10.0);
+  EXPECT_EQ(dev->counters().rpdo_refused_local, 3u);
+
+  // Back to the bus: bit 9 set again, nothing changed until its next RPDO acts.
+  dev->set_local_control(false, t);
+  EXPECT_FALSE(dev->local_control());
+  EXPECT_EQ(dev->statusword(), 0x1237);
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 10.0);
+  EXPECT_FALSE(dev->local_command(0x00, 0, t));
+  rpdo1(0x0F, -250);
+  sync();
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), -5.0);
+  EXPECT_EQ(dev->counters().rpdo_refused_local, 3u);
+}
+
+TEST_F(DriveDeviceTest, ALocallyRunDriveLeavesAFaultOnlyByALocalRisingEdgeOfBit7) {
+  power_on();
+  ASSERT_TRUE(nmt(0x01).empty());
+  dev->set_local_control(true, t);
+  ASSERT_TRUE(dev->local_mode(kModeCst, t));
+  for (int k = 0; k < 3 && !dev->local_enable(t); ++k) {
+  }
+  ASSERT_TRUE(dev->local_command(0x0F, 500, t));  // 10 N·m
+  drain();
+
+  t = 1000 * kMs;
+  dev->raise_fault(0x2310, t);
+  EXPECT_EQ(drain(), (std::vector<Sent>{{0x081, {0x10, 0x23, 0x03, 0, 0, 0, 0, 0}}}));
+  EXPECT_EQ(dev->drive_state(), DriveState::kFaultReactionActive);
+  dev->poll(t + 50 * kMs);  // the ramp, 10 N·m at 200 N·m/s
+  EXPECT_EQ(dev->drive_state(), DriveState::kFault);
+  EXPECT_EQ(dev->torque_command_nm(), 0.0);
+  t += 50 * kMs;
+  EXPECT_EQ(sync_statusword(), kLocalFault);
+
+  // The walk never resets a fault; the bus's fault reset is refused.
+  EXPECT_FALSE(dev->local_enable(t));
+  EXPECT_EQ(dev->dictionary().value<std::uint16_t>(0x6040, 0), 0x0000);
+  EXPECT_TRUE(rpdo1(0x80, 0).empty());
+  EXPECT_EQ(sync_statusword(), kLocalFault);
+  EXPECT_EQ(dev->error_code(), 0x2310);
+
+  // The local rising edge of bit 7: transition 15, the EMCY "error reset" at once.
+  ASSERT_TRUE(dev->local_command(0x80, 0, t));
+  EXPECT_EQ(drain(), (std::vector<Sent>{{0x081, {0, 0, 0, 0, 0, 0, 0, 0}}}));
+  EXPECT_EQ(dev->drive_state(), DriveState::kSwitchOnDisabled);
+  EXPECT_EQ(dev->error_code(), 0);
+  EXPECT_EQ(dev->dictionary().value<std::uint8_t>(0x1001, 0), 0);
+
+  // Bit 7 held high resets no new fault: only the next rising edge does.
+  dev->raise_fault(0x4310, t);  // no torque: straight to Fault
+  EXPECT_EQ(drain(), (std::vector<Sent>{{0x081, {0x10, 0x43, 0x09, 0, 0, 0, 0, 0}}}));
+  ASSERT_TRUE(dev->local_command(0x80, 0, t));
+  EXPECT_EQ(dev->drive_state(), DriveState::kFault);
+  ASSERT_TRUE(dev->local_command(0x00, 0, t));
+  EXPECT_EQ(dev->drive_state(), DriveState::kFault);
+  ASSERT_TRUE(dev->local_command(0x80, 0, t));
+  EXPECT_EQ(dev->drive_state(), DriveState::kSwitchOnDisabled);
+  for (int k = 0; k < 3 && !dev->local_enable(t); ++k) {
+  }
+  ASSERT_TRUE(dev->local_command(0x0F, 500, t));
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 10.0);
+  EXPECT_EQ(sync_statusword(), kLocalOperationEnabledCst);
+}
+
+TEST_F(DriveDeviceTest, LocalControlRunsInPreOperationalAndLeavingOperationalStillFaults) {
+  power_on();
+  dev->set_local_control(true, t);
+  ASSERT_TRUE(dev->local_mode(kModeCst, t));
+  for (int k = 0; k < 3 && !dev->local_enable(t); ++k) {
+  }
+  ASSERT_TRUE(dev->local_command(0x0F, 250, t));
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 5.0);
+  EXPECT_TRUE(sync().empty());  // pre-operational: no PDO
+  ASSERT_TRUE(nmt(0x01).empty());
+  dev->set_actual(0.0, dev->torque_command_nm());
+  EXPECT_EQ(sync(), (std::vector<Sent>{{0x181, {0x37, 0x10, 0, 0, 0, 0, 0xFA, 0x00}}}));
+
+  // The bus's error behaviour holds: out of operational with the power stage on, 0x8100.
+  EXPECT_EQ(nmt(0x80), (std::vector<Sent>{{0x081, {0x00, 0x81, 0x11, 0, 0, 0, 0, 0}}}));
+  EXPECT_EQ(dev->drive_state(), DriveState::kFaultReactionActive);
+  EXPECT_TRUE(dev->local_control());  // an NMT command does not end local control
+}
+
+TEST_F(DriveDeviceTest, LocalControlAllocatesNothing) {
+  power_on();
+  const can::Frame start = frame(0x000, {0x01, 0x01});
+  const can::Frame sync_frame = frame(0x080, {});
+  const can::Frame rpdo = frame(0x201, {0x00, 0x00, 0x00, 0x00});
+  can::Frame out;
+  std::size_t sent = 0;
+  test::AllocationGuard guard;
+  std::int64_t now = 0;
+  dev->on_frame(start, now);
+  for (int round = 0; round < 3; ++round) {
+    dev->set_local_control(true, now);
+    (void)dev->local_mode(kModeCst, now);
+    for (int k = 0; k < 4; ++k) {
+      now += kMs;
+      (void)dev->local_enable(now);
+      dev->on_frame(rpdo, now);
+      dev->on_frame(sync_frame, now);
+    }
+    (void)dev->local_command(0x0F, 300, now);
+    dev->raise_fault(0x2310, now);
+    dev->poll(now + 100 * kMs);
+    (void)dev->local_command(0x00, 0, now);
+    (void)dev->local_command(0x80, 0, now);
+    dev->set_local_control(false, now);
+    dev->on_frame(rpdo, now);
+    dev->on_frame(sync_frame, now);
+    while (dev->pop(out)) ++sent;
+  }
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_GT(sent, 10u);
+}
+
 // ---- real-time safety ----
 
 TEST_F(DriveDeviceTest, AllocatesNothingOnTheFrameSyncAndPollPaths) {

@@ -28,15 +28,15 @@
 //   0x1400..0x1403, 0x1600..0x1603   RPDO1..4 communication / mapping (see pdo.hpp)
 //   0x1800..0x1803, 0x1A00..0x1A03   TPDO1..4 communication / mapping
 //   0x603F error code         u16 ro  P  the last fault's code (0 after fault reset)
-//   0x6040 controlword        u16 rww P
-//   0x6041 statusword         u16 ro  P
+//   0x6040 controlword        u16 rww P  (local control: not written by SDO or RPDO)
+//   0x6041 statusword         u16 ro  P  bit 9 remote: 0 under local control
 //   0x605A quick stop option  i16 rw     0..8 (config; default 2)
 //   0x605E fault reaction opt i16 rw     0..4 (config; default 2)
 //   0x6060 modes of operation i8  rww P  config (default 0: no mode); a mode not in 0x6502 is
 //                                        refused with 0x06090030
 //   0x6061 modes display      i8  ro  P
 //   0x606C velocity actual    i32 ro  P  10^velocity_exponent min^-1 (default 10^-3 min^-1)
-//   0x6071 target torque      i16 rww P  per thousand of 0x6076
+//   0x6071 target torque      i16 rww P  per thousand of 0x6076 (local control: as 0x6040)
 //   0x6072 max torque         u16 rww P  per thousand of 0x6076 (config; default 1000)
 //   0x6076 motor rated torque u32 ro     mN·m (config: the emulated motor's name plate)
 //   0x6077 torque actual      i16 ro  P  per thousand of 0x6076
@@ -91,8 +91,9 @@
 //
 //   raise_fault(code): Drive402 fault (transition 13), 0x603F = code, 0x1001 |= the code's
 //   classes, and an EMCY (0x080 + id: code, 0x1001, 5 manufacturer bytes) when the NMT state
-//   allows EMCY. The fault reset (a rising edge of controlword bit 7, by SDO or RPDO) clears
-//   0x603F and 0x1001 and sends the EMCY "error reset" (code 0x0000, register 0).
+//   allows EMCY. The fault reset (a rising edge of controlword bit 7, by SDO, RPDO or
+//   local_command()) clears 0x603F and 0x1001 and sends the EMCY "error reset" (code 0x0000,
+//   register 0).
 //   Raised by the device itself:
 //     - heartbeat consumer (0x1016): a monitored node's heartbeat lost → 0x8130;
 //     - leaving NMT operational (stop, enter pre-operational, reset communication) while the
@@ -102,6 +103,38 @@
 //   simplified to "fault"; the NMT state does not change.
 //   An RPDO of the wrong length is refused, counted and sends EMCY 0x8210 (too short) or 0x8220
 //   (too long) once per run of bad frames on that RPDO (no drive fault, 0x1001 unchanged).
+//
+// ---- Local control ----
+//
+//   The drive can be run by its own controller instead of the bus: the equipment under test
+//   inside the emulator (e.g. a generator whose converter enables it and sets its torque, while
+//   a CANopen master only reads its TPDO1). While set_local_control(true) is in force:
+//     - the controlword 0x6040 and the target torque 0x6071 come from the local side only:
+//       local_command(cw, target, now) acts as an actuated RPDO1 (0x6040, 0x6071) does at a SYNC:
+//       both are stored, the controlword goes to the state machine (the same transitions; the same
+//       fault-reset rule: a rising edge of bit 7 over the controlwords the drive has taken, from
+//       either side), the torque command is recomputed (the same rule: torque only in Operation
+//       enabled with mode display 10, see "The torque command"), and 0x6041/0x6061/0x603F/0x1001
+//       are updated, at once: the local controller runs on its own clock, not on the SYNC;
+//     - local_mode(m, now) selects the mode as an SDO write of 0x6060 would (refused unless 0 or in
+//       0x6502); the bus may still write 0x6060 by SDO too;
+//     - local_enable(now) is one step of the standard walk to Operation enabled, as a master's
+//       Drive402Master does it: 0x0006, 0x0007, 0x000F from the statusword (0x0000 in Not ready
+//       to switch on, Quick stop active, Fault reaction active and Fault: it never resets a
+//       fault), with target torque 0;
+//     - every RPDO from the bus is refused: not stored, not held for the SYNC, no EMCY; counted
+//       in rpdo_refused_local (an RPDO held when local control begins is dropped);
+//     - SDO writes to 0x6040 and 0x6071 are refused with 0x08000021 (CiA 301: "data cannot be
+//       transferred or stored to the application because of local control"); every other object
+//       (0x6060, 0x6072, 0x60B2, the communication objects) stays writable by SDO;
+//     - statusword bit 9 (remote) is 0: CiA 402's "local: the controlword is not processed".
+//   The bus keeps everything else: NMT, heartbeat, SDO reads, SYNC and the TPDOs (which sample
+//   what the local side commanded), EMCY. Local control is the owner's wiring, not an object: it
+//   works in every NMT state from power_on() on, survives NMT resets, and switching it on or off
+//   changes neither the drive's state nor the stored 0x6040/0x6071 (the next command, from
+//   whichever side, does). The error behaviour stays the bus's (see "Faults"): a heartbeat loss,
+//   or leaving NMT operational with the power stage on, faults a locally run drive too; the
+//   local side leaves the fault as the bus would, by a rising edge of bit 7 (local_command).
 //
 // ---- Outputs ----
 //
@@ -165,6 +198,7 @@ struct DriveDeviceCounters {
   std::uint32_t velocity_saturations = 0;  // set_actual: 0x606C clamped to i32 (or NaN → 0)
   std::uint32_t torque_saturations = 0;    // set_actual: 0x6077 clamped to i16 (or NaN → 0)
   std::uint32_t heartbeat_losses = 0;      // consumer: monitored heartbeats lost
+  std::uint32_t rpdo_refused_local = 0;    // RPDO frames refused: local control in force
 };
 
 class DriveDevice {
@@ -217,11 +251,31 @@ class DriveDevice {
   // Statusword bit 7 (warning). Takes effect at the next on_frame()/poll().
   void set_warning(bool on) noexcept { signals_.warning = on; }
 
+  // ---- local control: the drive's own controller (real-time safe; see "Local control") ----
+
+  // The controlword and the target torque from the local side (on) or from the bus (off, the
+  // default). Takes effect at once (statusword bit 9 included).
+  void set_local_control(bool on, std::int64_t now_ns) noexcept;
+  bool local_control() const noexcept { return local_; }
+  // The local controlword and target torque (‰ of 0x6076), as an RPDO1 actuated at a SYNC.
+  // False (nothing done) unless local control is on and the node is powered on.
+  bool local_command(std::uint16_t controlword, std::int16_t target_permille,
+                     std::int64_t now_ns) noexcept;
+  // 0x6060 from the local side. False (nothing done) unless local control is on, the node is
+  // powered on and the mode is 0 or supported (0x6502).
+  bool local_mode(std::int8_t mode, std::int64_t now_ns) noexcept;
+  // One step towards Operation enabled: local_command(the next controlword, 0, now), the
+  // controlword as Drive402Master gives it; nothing in Operation enabled (the target is left
+  // alone). True when the drive is in Operation enabled after the call. False (nothing done)
+  // unless local control is on and the node is powered on.
+  bool local_enable(std::int64_t now_ns) noexcept;
+
   // ---- observation (real-time safe) ----
 
   NmtState nmt_state() const noexcept { return nmt_.state(); }
   DriveState drive_state() const noexcept { return drive_.state(); }
-  std::uint16_t statusword() const noexcept { return drive_.statusword(); }
+  // 0x6041 (bit 9 "remote" clear under local control).
+  std::uint16_t statusword() const noexcept;
   std::uint16_t error_code() const noexcept { return drive_.error_code(); }
   const ObjectDictionary& dictionary() const noexcept { return od_; }
   const DriveDeviceCounters& counters() const noexcept { return counters_; }
@@ -242,6 +296,8 @@ class DriveDevice {
                                             const WriteRequest& w) noexcept;
   static std::uint32_t on_mode_write(void* self, const ObjectDictionary& od,
                                      const WriteRequest& w) noexcept;
+  static std::uint32_t on_target_write(void* self, const ObjectDictionary& od,
+                                       const WriteRequest& w) noexcept;
   static std::uint32_t on_option_write(void* self, const ObjectDictionary& od,
                                        const WriteRequest& w) noexcept;
   static std::uint32_t on_producer_write(void* self, const ObjectDictionary& od,
@@ -290,6 +346,7 @@ class DriveDevice {
   double ramp_from_nm_ = 0.0;
   std::int64_t ramp_start_ns_ = 0;
   bool faulted_ = false;  // a fault was raised and not yet reset
+  bool local_ = false;    // local control: 0x6040 / 0x6071 from local_command(), not the bus
   std::uint8_t error_register_ = 0;
   std::array<bool, kPdoCount> rpdo_length_bad_{};  // a run of bad-length frames: EMCY sent
   std::array<bool, kPdoCount> event_sent_{};       // event-driven TPDO: sent since NMT start

@@ -136,6 +136,8 @@ void validate(const NodePlan& p) {
     need(w.size == 4 || (w.value >> (8 * w.size)) == 0, "SDO write value does not fit its size");
   }
   if (p.pdo_mapping.configure) {
+    need(p.commanded || in_list(p.pdo_mapping.tpdo1, pdo_map_entry(0x6077, 0, 16)),
+         "a monitored node's TPDO1 mapping needs 0x6077:00/16 (torque actual value)");
     if (const char* why = rpdo1_mapping_problem(p.pdo_mapping.rpdo1))
       need(false, std::string("RPDO1 mapping needs ") + why);
     if (const char* why = tpdo1_mapping_problem(p.pdo_mapping.tpdo1))
@@ -164,6 +166,8 @@ void validate(const MasterConfig& c) {
                                     std::to_string(c.nodes[i].node_id) + " given twice");
     }
   }
+  if (std::none_of(c.nodes.begin(), c.nodes.end(), [](const NodePlan& p) { return p.commanded; }))
+    throw std::invalid_argument("CANopen master: no commanded node (every node is monitored)");
 }
 
 // ---- names ----
@@ -384,7 +388,7 @@ Master::Node::Node(const NodePlan& p)
   if (p.verify_rated_torque) {
     upload(StartupStep::kRatedTorque, 0x6076, 0, p.units.rated_torque_mnm(), SdoOp::Check::kEqual);
   }
-  download(0x6060, 0, 1, static_cast<std::uint8_t>(kModeCst));
+  if (p.commanded) download(0x6060, 0, 1, static_cast<std::uint8_t>(kModeCst));  // else: its own
   const std::span<const std::uint32_t> rmap =
       p.pdo_mapping.configure ? std::span<const std::uint32_t>(p.pdo_mapping.rpdo1)
                               : std::span<const std::uint32_t>(kDefaultRpdo1Mapping);
@@ -869,7 +873,8 @@ void Master::check_timeouts(std::int64_t now_ns) noexcept {
             fail(e);
             return;
           }
-        } else if (now_ns - n.state_since_ns >= limit) {
+        } else if (n.plan.commanded && now_ns - n.state_since_ns >= limit) {
+          // (A monitored node's 402 state is its own controller's: it times nothing out.)
           MasterError e = node_error(n, MasterErrorKind::kStateTimeout, step);
           e.index = 0x6041;
           e.timeout_ns = limit;
@@ -982,6 +987,13 @@ void Master::finish_cycle(std::span<const std::int16_t> targets, std::int64_t no
   for (std::size_t i = 0; i < nodes_.size(); ++i) {
     Node& n = nodes_[i];
     NodeStatus& s = n.status;
+    if (!n.plan.commanded) {
+      // Monitored: no RPDO. Enabling waits for its first TPDO1 only; the stop counts it as done
+      // (begin_stop()).
+      if (phase_ == MasterPhase::kEnabling) n.reached = s.statusword_seen;
+      all_reached = all_reached && n.reached;
+      continue;
+    }
     const bool recovering = s.recovering;  // torque only from the cycle after the recovery
     switch (phase_) {
       case MasterPhase::kEnabling:
@@ -1012,14 +1024,18 @@ void Master::finish_cycle(std::span<const std::int16_t> targets, std::int64_t no
     torque.fill(0);
   }
   if (phase_ == MasterPhase::kStopping && all_reached) {
-    for (const Node& n : nodes_)
-      push(*encode_nmt(NmtCommand::kEnterPreOperational, n.plan.node_id));
+    // Not to a monitored node: its own controller still runs it, and leaving NMT operational
+    // would fault it.
+    for (const Node& n : nodes_) {
+      if (n.plan.commanded) push(*encode_nmt(NmtCommand::kEnterPreOperational, n.plan.node_id));
+    }
     for (const Node& n : nodes_) consumer_.expect_any(n.plan.node_id);
     phase_ = MasterPhase::kStopped;
     return;
   }
   for (std::size_t i = 0; i < nodes_.size(); ++i) {
     Node& n = nodes_[i];
+    if (!n.plan.commanded) continue;  // never an RPDO to a monitored node
     can::Frame f;
     f.id = 0x200u + n.plan.node_id;
     f.len = n.rpdo.length;
@@ -1047,7 +1063,7 @@ void Master::begin_stop(std::int64_t now_ns) noexcept {
     return;
   }
   for (Node& n : nodes_) {
-    n.reached = false;
+    n.reached = !n.plan.commanded;  // a monitored node is not walked down
     n.zero_cycles_left = config_.stop_zero_torque_cycles;
     n.status.recovering = false;
     n.state_since_ns = now_ns;
@@ -1056,7 +1072,8 @@ void Master::begin_stop(std::int64_t now_ns) noexcept {
 }
 
 bool Master::request_fault_reset(std::size_t i) noexcept {
-  if (i >= nodes_.size()) return false;
+  // Nothing leaves a drive's fault but the owner of that drive: not the master's, a monitored one.
+  if (i >= nodes_.size() || !nodes_[i].plan.commanded) return false;
   Node& n = nodes_[i];
   n.walker.request_fault_reset();
   if (phase_ == MasterPhase::kReady) n.status.recovering = true;

@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -736,6 +737,243 @@ TEST(canopen_Master, TwoNodesAreConfiguredInTurnAndCycledTogether) {
   EXPECT_EQ(r.m.status(0).tpdo_missed, 0u);
   EXPECT_EQ(r.m.index_of(2), 1);
   EXPECT_EQ(r.m.index_of(3), -1);
+}
+
+// ---- a monitored node (NodePlan::commanded = false) ----
+
+NodePlan monitored(std::uint8_t id) {
+  NodePlan p = plan(id);
+  p.commanded = false;
+  return p;
+}
+
+// One cycle of a commanded node 1 and a monitored node 2: SYNC out, both TPDO1s in (node 2's
+// unless tpdo2 is false), then every frame the master sent, joined by " | ".
+std::string pair_cycle(Rig& r, std::uint16_t sw1, std::uint16_t sw2, std::int16_t t1,
+                       std::int16_t t2, std::int16_t tq2 = 0, bool tpdo2 = true) {
+  r.now += kCycle;
+  r.m.begin_cycle(r.now);
+  EXPECT_EQ(r.next(), "080:");
+  r.feed(tpdo(1, sw1));
+  if (tpdo2) r.feed(tpdo(2, sw2, 0, tq2));
+  const std::int16_t t[2] = {t1, t2};
+  r.m.finish_cycle(t, r.now + 2 * kMs);
+  std::string s;
+  while (!r.idle()) s += (s.empty() ? "" : " | ") + r.next();
+  return s;
+}
+
+// Start-up to NMT start of config({plan(1), monitored(2)}).
+void configure_pair(Rig& r) {
+  r.m.start(r.now);
+  EXPECT_EQ(r.next(), "000: 82 00");
+  r.feed(0x701, {0x00});
+  r.feed(0x702, {0x00});
+  r.sdo("601: 40 00 10 00 00 00 00 00", {0x43, 0x00, 0x10, 0x00, 0x92, 0x01, 0x02, 0x00});
+  r.sdo("601: 2F 60 60 00 0A 00 00 00", {0x60, 0x60, 0x60, 0x00, 0, 0, 0, 0});
+  r.sdo("601: 2B 17 10 00 64 00 00 00", {0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0});
+  r.sdo("602: 40 00 10 00 00 00 00 00", {0x43, 0x00, 0x10, 0x00, 0x92, 0x01, 0x02, 0x00}, 2);
+  r.sdo("602: 2B 17 10 00 64 00 00 00", {0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0}, 2);
+  EXPECT_EQ(r.next(), "000: 01 01");
+  EXPECT_EQ(r.next(), "000: 01 02");
+  EXPECT_TRUE(r.idle());
+}
+
+bool sent_to_node2_rpdo(const Rig& r) {
+  for (const std::string& s : r.log)
+    if (s.rfind("202:", 0) == 0) return true;
+  return false;
+}
+
+TEST(canopen_Master, AMonitoredNodeIsCheckedAndReadButNeverCommanded) {
+  NodePlan g = monitored(2);
+  g.identity = DriveIdentity{0x0000ABCD, 0x00001234};
+  g.verify_rated_torque = true;  // 100 N m = 100000 mN m = 0x000186A0
+  g.sdo_writes = {SdoWrite{0x6072, 0, 2, 1000}};
+  Rig r(config({plan(1), g}));
+  r.m.start(0);
+  EXPECT_EQ(r.next(), "000: 82 00");
+  r.feed(0x702, {0x00});
+  r.feed(0x701, {0x00});
+  r.sdo("601: 40 00 10 00 00 00 00 00", {0x43, 0x00, 0x10, 0x00, 0x92, 0x01, 0x02, 0x00});
+  r.sdo("601: 2F 60 60 00 0A 00 00 00", {0x60, 0x60, 0x60, 0x00, 0, 0, 0, 0});
+  r.sdo("601: 2B 17 10 00 64 00 00 00", {0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0});
+  // Node 2: the checks, 0x1017 and the extra writes; no 6060:00 (its controller selects it).
+  r.sdo("602: 40 00 10 00 00 00 00 00", {0x43, 0x00, 0x10, 0x00, 0x92, 0x01, 0x02, 0x00}, 2);
+  r.sdo("602: 40 18 10 01 00 00 00 00", {0x43, 0x18, 0x10, 0x01, 0xCD, 0xAB, 0x00, 0x00}, 2);
+  r.sdo("602: 40 18 10 02 00 00 00 00", {0x43, 0x18, 0x10, 0x02, 0x34, 0x12, 0x00, 0x00}, 2);
+  r.sdo("602: 40 76 60 00 00 00 00 00", {0x43, 0x76, 0x60, 0x00, 0xA0, 0x86, 0x01, 0x00}, 2);
+  r.sdo("602: 2B 17 10 00 64 00 00 00", {0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0}, 2);
+  r.sdo("602: 2B 72 60 00 E8 03 00 00", {0x60, 0x72, 0x60, 0x00, 0, 0, 0, 0}, 2);
+  EXPECT_EQ(r.next(), "000: 01 01");
+  EXPECT_EQ(r.next(), "000: 01 02");  // NMT start for it too
+  EXPECT_TRUE(r.idle());
+
+  // Node 1 walks up slowly (800 ms a state); node 2 stays in Switch on disabled all along, 3.2 s:
+  // its 402 state is its own controller's and times nothing out. One RPDO a cycle: node 1's.
+  const std::uint16_t walk[] = {kSwSwitchOnDisabled, kSwReadyToSwitchOn, kSwSwitchedOn};
+  const std::string cw[] = {"06 00", "07 00", "0F 00"};
+  for (int k = 0; k < 3; ++k) {
+    for (int j = 0; j < 20; ++j) {
+      ASSERT_EQ(pair_cycle(r, walk[k], kSwSwitchOnDisabled, 500, 500), "201: " + cw[k] + " 00 00")
+          << describe(r.m.error());
+      EXPECT_FALSE(r.m.ready());
+    }
+  }
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwSwitchOnDisabled, 500, 500), "201: 0F 00 00 00");
+  ASSERT_TRUE(r.m.ready()) << describe(r.m.error());
+  EXPECT_EQ(r.m.status(1).drive_state, DriveState::kSwitchOnDisabled);
+
+  // Ready: node 1's target goes out; node 2's entry is ignored; its torque actual is read back.
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwSwitchOnDisabled, 100, 700, -250),
+            "201: 0F 00 64 00");
+  const NodeFeedback& fb = r.m.feedback(1);
+  EXPECT_TRUE(fb.fresh);
+  EXPECT_TRUE(fb.has_torque);
+  EXPECT_EQ(fb.torque_permille, -250);
+  EXPECT_DOUBLE_EQ(fb.torque_nm, -25.0);
+  EXPECT_EQ(fb.statusword, kSwSwitchOnDisabled);
+
+  // Its controller enables it after kReady: still nothing for it; the feedback follows.
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwOperationEnabled, 100, 700, 300),
+            "201: 0F 00 64 00");
+  EXPECT_EQ(r.m.status(1).drive_state, DriveState::kOperationEnabled);
+  EXPECT_DOUBLE_EQ(r.m.feedback(1).torque_nm, 30.0);
+  EXPECT_EQ(r.m.status(1).controlword, 0);
+  EXPECT_EQ(r.m.status(1).target_permille, 0);
+  EXPECT_EQ(r.m.status(1).clamped_targets, 0u);
+
+  // Its fault is an event as any node's; the master does not reset it.
+  MasterEvent ev;
+  while (r.m.pop_event(ev)) {
+  }
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwFault, 100, 700), "201: 0F 00 64 00");
+  ASSERT_TRUE(r.m.pop_event(ev));
+  EXPECT_EQ(ev.kind, MasterEventKind::kFault);
+  EXPECT_EQ(ev.node, 2);
+  EXPECT_FALSE(r.m.request_fault_reset(1));
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwFault, 100, 700), "201: 0F 00 64 00");
+  EXPECT_TRUE(r.m.ready());
+  EXPECT_FALSE(sent_to_node2_rpdo(r));
+  for (const std::string& s : r.log) EXPECT_NE(s.substr(0, 13), "602: 2F 60 60") << s;
+}
+
+TEST(canopen_Master, AMonitoredNodeEnabledOrFaultedBeforeReadyDoesNotHoldTheStartUp) {
+  Rig r(config({plan(1), monitored(2)}));
+  configure_pair(r);
+  // Node 2 enabled by its own controller from the first TPDO1 on, then in Fault (its kFault
+  // event; no failure: only its owner can reset it), then enabled again.
+  EXPECT_EQ(pair_cycle(r, kSwSwitchOnDisabled, kSwOperationEnabled, 0, 0), "201: 06 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwReadyToSwitchOn, kSwFault, 0, 0), "201: 07 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwSwitchedOn, kSwSwitchOnDisabled, 0, 0), "201: 0F 00 00 00");
+  EXPECT_FALSE(r.m.ready());
+  EXPECT_FALSE(r.m.failed()) << describe(r.m.error());
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwOperationEnabled, 0, 0, 120), "201: 0F 00 00 00");
+  EXPECT_TRUE(r.m.ready());
+  MasterEvent ev;
+  std::vector<MasterEventKind> kinds;
+  while (r.m.pop_event(ev)) {
+    EXPECT_EQ(ev.node, 2);
+    kinds.push_back(ev.kind);
+  }
+  EXPECT_EQ(kinds, (std::vector<MasterEventKind>{MasterEventKind::kFault,
+                                                 MasterEventKind::kFaultCleared}));
+  EXPECT_EQ(r.m.feedback(1).torque_permille, 120);
+  EXPECT_FALSE(sent_to_node2_rpdo(r));
+}
+
+TEST(canopen_Master, AMonitoredNodeWithoutTpdoFailsTheStartUpWithNoTpdo) {
+  Rig r(config({plan(1), monitored(2)}));
+  configure_pair(r);
+  const std::int64_t started = r.now;
+  const std::uint16_t walk[] = {kSwSwitchOnDisabled, kSwReadyToSwitchOn, kSwSwitchedOn,
+                                kSwOperationEnabled};
+  for (int k = 0; !r.m.failed() && r.now < started + 2000 * kMs; ++k) {
+    pair_cycle(r, walk[std::min(k, 3)], 0, 0, 0, 0, false);
+    if (!r.m.failed()) {
+      EXPECT_FALSE(r.m.ready());  // node 1 is enabled, node 2 silent
+    }
+  }
+  ASSERT_TRUE(r.m.failed());
+  EXPECT_EQ(r.now - started, 1000 * kMs);
+  EXPECT_EQ(r.m.error().kind, MasterErrorKind::kNoTpdo);
+  EXPECT_EQ(r.m.error().node, 2);
+  EXPECT_EQ(r.m.error().step, StartupStep::kEnable);
+  EXPECT_EQ(describe(r.m.error()),
+            "node 2: enable (CiA 402): no TPDO1 (0x182) within 1000 ms of NMT start");
+  // Failed: node 1 kept off, node 2 still sent nothing.
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, 0, 300, 300, 0, false), "201: 00 00 00 00");
+  EXPECT_FALSE(sent_to_node2_rpdo(r));
+}
+
+TEST(canopen_Master, TheStopLeavesAMonitoredNodeOperationalAndUntouched) {
+  Rig r(config({plan(1), monitored(2)}));
+  configure_pair(r);
+  EXPECT_EQ(pair_cycle(r, kSwSwitchOnDisabled, kSwOperationEnabled, 0, 0), "201: 06 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwReadyToSwitchOn, kSwOperationEnabled, 0, 0), "201: 07 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwSwitchedOn, kSwOperationEnabled, 0, 0), "201: 0F 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwOperationEnabled, 0, 0), "201: 0F 00 00 00");
+  ASSERT_TRUE(r.m.ready());
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwOperationEnabled, 400, 400, -400),
+            "201: 0F 00 90 01");
+
+  // Node 1 walked down; node 2, enabled by its controller throughout, is not (it counts as
+  // done) and gets no NMT enter pre-operational.
+  r.m.begin_stop(r.now);
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwOperationEnabled, 400, 400, -400),
+            "201: 0F 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwOperationEnabled, kSwOperationEnabled, 400, 400, -400),
+            "201: 07 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwSwitchedOn, kSwOperationEnabled, 400, 400, -400), "201: 06 00 00 00");
+  EXPECT_EQ(pair_cycle(r, kSwReadyToSwitchOn, kSwOperationEnabled, 400, 400, -400), "000: 80 01");
+  EXPECT_TRUE(r.m.stopped());
+  EXPECT_FALSE(r.m.failed());
+  EXPECT_FALSE(sent_to_node2_rpdo(r));
+  for (const std::string& s : r.log) {
+    EXPECT_NE(s, "000: 80 02");
+    EXPECT_NE(s, "000: 80 00");
+  }
+  // Stopped: nothing more, whatever node 2's controller does; its heartbeat (still operational)
+  // is no unexpected state.
+  MasterEvent ev;
+  while (r.m.pop_event(ev)) {
+  }
+  r.feed(0x702, {0x05});
+  r.now += kCycle;
+  r.m.begin_cycle(r.now);
+  r.feed(tpdo(2, kSwOperationEnabled));
+  const std::int16_t t[2] = {400, 400};
+  r.m.finish_cycle(t, r.now);
+  r.m.poll(r.now);
+  EXPECT_TRUE(r.idle());
+  EXPECT_FALSE(r.m.pop_event(ev));
+}
+
+TEST(canopen_Master, AMonitoredNodeNeedsACommandedOneAndItsTorqueActual) {
+  auto refused = [](const MasterConfig& c) {
+    try {
+      Master m(c);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(refused(config({plan(1), monitored(2)})), "(accepted)");
+  EXPECT_EQ(refused(config({monitored(2), plan(1)})), "(accepted)");
+  EXPECT_THAT(refused(config({monitored(1)})), HasSubstr("no commanded node"));
+  EXPECT_THAT(refused(config({monitored(1), monitored(2)})), HasSubstr("no commanded node"));
+  NodePlan g = monitored(2);
+  g.pdo_mapping.configure = true;
+  g.pdo_mapping.rpdo1 = {kDefaultRpdo1Mapping.begin(), kDefaultRpdo1Mapping.end()};
+  g.pdo_mapping.tpdo1 = {pdo_map_entry(0x6041, 0, 16), pdo_map_entry(0x606C, 0, 32)};
+  EXPECT_THAT(refused(config({plan(1), g})),
+              HasSubstr("node 2: a monitored node's TPDO1 mapping needs 0x6077:00/16"));
+  g.pdo_mapping.tpdo1.push_back(pdo_map_entry(0x6077, 0, 16));
+  EXPECT_EQ(refused(config({plan(1), g})), "(accepted)");
+  NodePlan c = plan(1);  // a commanded node may leave 0x6077 out
+  c.pdo_mapping = g.pdo_mapping;
+  c.pdo_mapping.tpdo1.pop_back();
+  EXPECT_EQ(refused(config({c, monitored(2)})), "(accepted)");
 }
 
 TEST(canopen_Master, TheCyclicPathsDoNotAllocate) {

@@ -18,13 +18,14 @@
 //   2. kConfiguring   node by node, one SDO at a time, each answer within the SDO timeout:
 //                     upload 1000:00 (low 16 bits = the profile, 402), 1018:01 vendor id and
 //                     1018:02 product code (when an identity is given), 6076:00 rated torque
-//                     (when verify_rated_torque); download 6060:00 = 10 (CST, i8); the PDO
-//                     mapping when asked (per PDO: COB-ID with bit 31 set, transmission type 1,
-//                     mapping sub0 = 0, the entries, sub0 = n, COB-ID with bit 31 clear; the
-//                     transmission type is written while the PDO is not valid, since some drives
-//                     refuse communication parameters of a valid PDO); 1017:00 = the heartbeat
-//                     producer time; then the drive file's extra writes, in order. Each answer is
-//                     checked (an abort, a timeout, a value or a length not as expected fails).
+//                     (when verify_rated_torque); download 6060:00 = 10 (CST, i8; not to a
+//                     monitored node); the PDO mapping when asked (per PDO: COB-ID with bit 31
+//                     set, transmission type 1, mapping sub0 = 0, the entries, sub0 = n, COB-ID
+//                     with bit 31 clear; the transmission type is written while the PDO is not
+//                     valid, since some drives refuse communication parameters of a valid PDO);
+//                     1017:00 = the heartbeat producer time; then the drive file's extra writes,
+//                     in order. Each answer is checked (an abort, a timeout, a value or a length
+//                     not as expected fails).
 //                     The master's heartbeat consumer watches a node from its first heartbeat
 //                     after its 0x1017 has been written.
 //   3. NMT start      000 [01 id] for each node, then
@@ -36,9 +37,11 @@
 //                     be left within the state-step timeout (a first TPDO within it too). A drive
 //                     in Fault fails the start-up unless a fault reset was requested
 //                     (request_fault_reset(), the controller's --reset-drive-fault): then the
-//                     rising edge of bit 7 is sent and the walk goes on.
-//   5. kReady         every drive reports Operation enabled: "ready to cycle". The targets are
-//                     applied from the next finish_cycle() on.
+//                     rising edge of bit 7 is sent and the walk goes on. (A monitored node gets
+//                     no RPDO and needs only its first TPDO: see "Monitored nodes".)
+//   5. kReady         every commanded drive reports Operation enabled (and every monitored one
+//                     has sent a TPDO1): "ready to cycle". The targets are applied from the next
+//                     finish_cycle() on.
 //
 // No torque other than 0 is ever sent before a drive reports Operation enabled: a node's RPDO
 // carries the controller's target only when the phase was kReady when finish_cycle() began, the
@@ -56,8 +59,8 @@
 //                        sync_counter_overflow > 0) once NMT start has been sent;
 //   on_frame(f, now)     each node's TPDO1 (statusword, velocity actual, torque actual) is kept
 //                        and marked fresh for this cycle; heartbeats, EMCY, SDO answers;
-//   finish_cycle(t, now) one RPDO1 per node: controlword + target torque (‰ of the rated torque,
-//                        clamped to ±max_torque_permille, the clamps counted).
+//   finish_cycle(t, now) one RPDO1 per commanded node: controlword + target torque (‰ of the
+//                        rated torque, clamped to ±max_torque_permille, the clamps counted).
 // Before NMT start begin_cycle/finish_cycle send nothing but still supervise; poll(now) does the
 // supervision alone and may be called at any rate in between.
 //
@@ -71,15 +74,38 @@
 // "recover": the rising edge of bit 7 when the drive is in Fault, then the walk back up to
 // Operation enabled (torque 0 until it is reached).
 //
+// Monitored nodes (NodePlan::commanded = false): a drive run by its own controller (the equipment
+// under test: it selects the drive's mode, enables it and sets its torque), of which the master
+// only reads the TPDO1 (statusword, velocity actual, torque actual). The master
+//   - boots and checks it as any node (boot-up, 1000:00, 1018, 6076:00), writes its PDO mapping
+//     (when asked), 1017:00 and the drive file's extra writes, but not 6060:00 (its own controller
+//     selects its mode), and sends it NMT start;
+//   - never sends it an RPDO1: no controlword, no target (its entry in finish_cycle()'s targets
+//     is ignored; status().controlword and target_permille stay 0);
+//   - in kEnabling waits for its first TPDO1 only (within the state-step timeout of NMT start,
+//     kNoTpdo otherwise), not for any CiA 402 state: its controller may enable it at any time,
+//     before or after kReady. Its 402 states time nothing out, and a Fault does not fail the
+//     start-up (the kFault event reports it);
+//   - supervises it as any node (heartbeat consumer, NMT state, boot-up, EMCY, the statusword
+//     fault bit, Operation enabled left), and its feedback() is a commanded node's;
+//   - does nothing on request_fault_reset() (false): nothing leaves a drive's fault but the owner
+//     of that drive;
+//   - does not walk it down at the stop (it counts as done) and sends it no NMT enter
+//     pre-operational: its own controller is still running it, and taking it out of NMT
+//     operational would fault it (a drive's reaction to a loss of communication). It is left
+//     operational, untouched; from kStopped on there is no SYNC, so its synchronous TPDO1 stops.
+// A configuration needs at least one commanded node.
+//
 // Stop (begin_stop()): target torque 0 at once; each drive in Operation enabled keeps 0x000F for
 // stop_zero_torque_cycles cycles (so that the zero target is actuated while the drive still
 // controls), then 0x0007 (disable operation, transition 5) and 0x0006 (shutdown, 6) until its
 // statusword says Ready to switch on: power stage off, the drive ready for the next start-up. A
 // drive already torque-free (Switch on disabled, Fault, heartbeat lost, no TPDO) counts as done.
-// When every drive is done: NMT enter pre-operational 000 [80 id] for each node, phase kStopped,
-// and nothing more is sent but the master's own heartbeat (while the owner calls poll()). Each
-// state must be left within the state-step timeout (else kFailed, step kStop). Before NMT start,
-// begin_stop() just ends (an SDO transfer is aborted).
+// When every drive is done: NMT enter pre-operational 000 [80 id] for each commanded node (not
+// for a monitored one, see above), phase kStopped, and nothing more is sent but the master's own
+// heartbeat (while the owner calls poll()). Each state must be left within the state-step timeout
+// (else kFailed, step kStop). Before NMT start, begin_stop() just ends (an SDO transfer is
+// aborted).
 
 #include <array>
 #include <cstddef>
@@ -179,6 +205,11 @@ struct NodePlan {
   // The master's consumer time for this node (0: not monitored); above the producer time.
   std::uint16_t heartbeat_consumer_ms = 300;
   bool verify_rated_torque = false;  // upload 0x6076 and compare with units.rated_torque_mnm()
+  // true: the master commands the drive (0x6060 = CST, the controlword and the target torque in
+  // RPDO1). false: a monitored node, run by its own controller: the master configures its
+  // communication and reads its TPDO1, nothing more (see "Monitored nodes" above); its TPDO1
+  // must carry 0x6077 (torque actual value).
+  bool commanded = true;
   std::vector<SdoWrite> sdo_writes;  // after 0x6060, the mapping and 0x1017
   PdoMappingPlan pdo_mapping;
   DriveUnits units;
@@ -195,7 +226,7 @@ struct MasterConfig {
 };
 
 // Setup: throw std::invalid_argument naming the field (validate(MasterConfig) checks each node,
-// the count, and distinct ids, the master's included).
+// the count, distinct ids, the master's included, and that at least one node is commanded).
 void validate(const NodePlan& p);
 void validate(const MasterConfig& c);
 
@@ -204,7 +235,7 @@ enum class MasterPhase : std::uint8_t {
   kWaitBootUp,   // NMT reset communication sent
   kConfiguring,  // SDO checks and writes, node by node
   kEnabling,     // NMT start sent; the cycle walks the drives to Operation enabled, torque 0
-  kReady,        // every drive in Operation enabled: the targets are applied
+  kReady,        // every commanded drive in Operation enabled: the targets are applied
   kStopping,     // torque 0, the drives walked down to Ready to switch on
   kStopped,      // done; nothing more is sent (but the master's heartbeat)
   kFailed,       // error() says why; torque 0
@@ -233,9 +264,10 @@ enum class MasterErrorKind : std::uint8_t {
   kUnexpectedBootUp,  // the node reset during start-up or stop
   kHeartbeatLost,     // during start-up or stop
   kLeftOperational,   // the node's heartbeat left NMT operational while enabling
-  kNoTpdo,            // no TPDO1 within the state-step timeout of NMT start
-  kStateTimeout,      // a CiA 402 state not left within the state-step timeout
+  kNoTpdo,            // no TPDO1 within the state-step timeout of NMT start (any node)
+  kStateTimeout,      // a CiA 402 state not left within the state-step timeout (commanded)
   kDriveFault,        // the drive is in Fault (reaction) and no fault reset was requested
+                      // (a commanded node)
 };
 const char* to_string(MasterErrorKind k) noexcept;
 
@@ -355,15 +387,16 @@ class Master {
   void poll(std::int64_t now_ns) noexcept;
   // Real-time safe. Supervision, then SYNC (from NMT start on, until stopped).
   void begin_cycle(std::int64_t now_ns) noexcept;
-  // Real-time safe. One RPDO1 per node (targets[i] for node i, ‰ of its rated torque; missing
-  // ones are 0), stepping the CiA 402 state machine; see the torque rule above.
+  // Real-time safe. One RPDO1 per commanded node (targets[i] for node i, ‰ of its rated torque;
+  // missing ones are 0; a monitored node's is ignored), stepping the CiA 402 state machine; see
+  // the torque rule above.
   void finish_cycle(std::span<const std::int16_t> targets_permille, std::int64_t now_ns) noexcept;
   // Real-time safe. The clean stop (see above).
   void begin_stop(std::int64_t now_ns) noexcept;
   // Real-time safe. "Recover" node i: the fault reset edge when it is in Fault, then (in kReady)
   // the walk back to Operation enabled. Held until the node's next statusword is acted on (and
   // dropped then if the drive is not in Fault); start() forgets it, so --reset-drive-fault calls
-  // it right after start(). False when i is out of range.
+  // it right after start(). False (nothing done) when i is out of range or a monitored node.
   bool request_fault_reset(std::size_t i) noexcept;
 
   // Real-time safe. The next frame to send, oldest first.
@@ -407,7 +440,7 @@ class Master {
     Drive402Master walker;
     std::size_t op = 0;
     bool booted = false;
-    bool reached = false;  // enabling: Operation enabled; stopping: done
+    bool reached = false;  // enabling: Operation enabled (monitored: a TPDO1); stopping: done
     bool reset_sent = false;
     int zero_cycles_left = 0;
     std::optional<DriveState> last_state;

@@ -976,6 +976,51 @@ TEST(canopen_Master, AMonitoredNodeNeedsACommandedOneAndItsTorqueActual) {
   EXPECT_EQ(refused(config({c, monitored(2)})), "(accepted)");
 }
 
+TEST(canopen_Master, TheCyclicPathsWithAMonitoredNodeDoNotAllocate) {
+  Rig r(config({plan(1), monitored(2)}));
+  configure_pair(r);
+  const can::Frame t1[] = {tpdo(1, kSwSwitchOnDisabled), tpdo(1, kSwReadyToSwitchOn),
+                           tpdo(1, kSwSwitchedOn), tpdo(1, kSwOperationEnabled)};
+  const can::Frame g_off = tpdo(2, kSwSwitchOnDisabled, 0, 0);
+  const can::Frame g_on = tpdo(2, kSwOperationEnabled, 1000, -250);
+  const can::Frame g_fault = tpdo(2, kSwFault);
+  const can::Frame hb2 = frame(0x702, {0x05});
+  const std::int16_t t[2] = {100, 100};
+  can::Frame f;
+  MasterEvent ev;
+  std::size_t sent = 0;
+  std::int64_t now = r.now;
+  const test::AllocationGuard guard;
+  auto cycle = [&](const can::Frame& a, const can::Frame& b) {
+    now += kCycle;
+    r.m.begin_cycle(now);
+    r.m.on_frame(a, now);
+    r.m.on_frame(b, now);
+    r.m.finish_cycle(t, now);
+    while (r.m.pop_frame(f)) ++sent;
+    while (r.m.pop_event(ev)) {
+    }
+  };
+  for (const can::Frame& a : t1) cycle(a, g_off);
+  const bool ready = r.m.ready();
+  r.m.on_frame(hb2, now);
+  cycle(t1[3], g_on);
+  cycle(t1[3], g_fault);
+  const bool refused = !r.m.request_fault_reset(1);
+  cycle(t1[3], g_on);
+  r.m.begin_stop(now);
+  cycle(t1[3], g_on);
+  cycle(t1[3], g_on);
+  cycle(t1[2], g_on);
+  cycle(t1[1], g_on);
+  const bool stopped = r.m.stopped();
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_TRUE(ready);
+  EXPECT_TRUE(refused);
+  EXPECT_TRUE(stopped);
+  EXPECT_GT(sent, 15u);
+}
+
 TEST(canopen_Master, TheCyclicPathsDoNotAllocate) {
   Rig r(config({plan()}));
   bring_up(r);

@@ -1,9 +1,9 @@
 # The libraries follow the layers; each links only the layers it may use, and each sees only the
 # headers of those (wtsim_layer below), so an include against the direction fails to compile:
 #
-#   io   dsp -> model -> control, emulator -> can -> socketcan (Linux), rt
-#                                         can -> sim -> config -> campaign -> apps
-#                                         can -> canopen (the frame type only) -> config
+#   io   dsp -> model -> control, emulator ----------> bench -> sim -> config -> campaign -> apps
+#                model -> can (frames, transports) -> canopen -> bench
+#                         can -> socketcan (Linux)   canopen -> config (drive files)   rt
 #
 # (io, the atomic file writer, stands apart: campaign and apps use it.)
 
@@ -14,7 +14,12 @@ function(wtsim_layer target area)
   set(dir ${PROJECT_BINARY_DIR}/layers/${area})
   file(MAKE_DIRECTORY ${dir}/wtsim)
   file(CREATE_LINK ${PROJECT_SOURCE_DIR}/include/wtsim/${area} ${dir}/wtsim/${area} SYMBOLIC)
-  target_include_directories(${target} PUBLIC ${dir})
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(${target} INTERFACE ${dir})
+  else()
+    target_include_directories(${target} PUBLIC ${dir})
+  endif()
 endfunction()
 
 add_library(wtsim_io STATIC io/atomic_file.cpp)
@@ -40,10 +45,11 @@ add_library(wtsim_emulator STATIC emulator/emulator_core.cpp)
 wtsim_layer(wtsim_emulator emulator)
 target_link_libraries(wtsim_emulator PUBLIC wtsim_model)
 
-# The CAN codec, links and in-process buses, and the bus nodes around the two cores.
-add_library(wtsim_can STATIC can/codec.cpp can/transport.cpp can/controller_node.cpp)
+# CAN frames and their transports: the in-process bus and the fault injector (header-only;
+# model for the injector's seeded draws). SocketCAN is below.
+add_library(wtsim_can INTERFACE)
 wtsim_layer(wtsim_can can)
-target_link_libraries(wtsim_can PUBLIC wtsim_control wtsim_emulator)
+target_link_libraries(wtsim_can INTERFACE wtsim_model)
 
 # CANopen (CiA 301) and the CiA 402 drive profile: pure codecs, the object dictionary, SDO
 # server and client, PDOs, the EDS writer and the state machines (no clock, socket or thread). It
@@ -63,6 +69,13 @@ add_library(wtsim_canopen STATIC
 wtsim_layer(wtsim_canopen canopen)
 target_link_libraries(wtsim_canopen PUBLIC wtsim_can)
 
+# The bench on the bus: the controller core behind the CANopen master, the emulator core behind
+# the emulated CiA 402 drives, the same offline and in real time.
+add_library(wtsim_bench STATIC bench/bus_config.cpp bench/controller_node.cpp
+            bench/emulator_node.cpp)
+wtsim_layer(wtsim_bench bench)
+target_link_libraries(wtsim_bench PUBLIC wtsim_canopen wtsim_control wtsim_emulator)
+
 # SocketCAN: Linux only, and only the real-time programs (and their tests) link it.
 if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
   add_library(wtsim_socketcan STATIC can/socketcan.cpp)
@@ -75,7 +88,7 @@ target_link_libraries(wtsim_rt PUBLIC Threads::Threads)
 
 add_library(wtsim_sim STATIC sim/metrics.cpp sim/offline_bench.cpp)
 wtsim_layer(wtsim_sim sim)
-target_link_libraries(wtsim_sim PUBLIC wtsim_can nlohmann_json::nlohmann_json)
+target_link_libraries(wtsim_sim PUBLIC wtsim_bench nlohmann_json::nlohmann_json)
 
 add_library(wtsim_config STATIC
   config/yaml_reader.cpp
@@ -111,7 +124,7 @@ endif()
 
 # ---- the real-time pair ----
 add_library(wtsim_rt_apps STATIC apps/rt_support.cpp)
-target_link_libraries(wtsim_rt_apps PUBLIC wtsim_can wtsim_rt spdlog::spdlog CLI11::CLI11
+target_link_libraries(wtsim_rt_apps PUBLIC wtsim_canopen wtsim_control wtsim_rt spdlog::spdlog CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 target_include_directories(wtsim_rt_apps PUBLIC apps)
 

@@ -14,9 +14,9 @@ add_executable(wtsim_unit_tests
   unit/aero_test.cpp
   unit/wind_test.cpp
   unit/scenario_test.cpp
-  unit/codec_test.cpp
   unit/bus_test.cpp
   unit/emulator_test.cpp
+  unit/bench_nodes_test.cpp
   unit/protection_test.cpp
   unit/rt_test.cpp
   unit/histogram_test.cpp

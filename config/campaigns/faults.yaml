@@ -40,9 +40,14 @@ groups:
     # somewhat later when the net torque is near zero at the freeze.
     expect: {outcome: tripped, fault: sensor_frozen, fault_at_s: [20.99, 22]}
   - name: corrupted-frames
-    description: 10 % of the drive's frames corrupted (truncated, foreign identifier, repeated)
-    set: {duration_s: 60, emulator.faults.corrupt_frame_fraction: 0.10, emulator.faults.seed: 14}
+    description: 1 % of the drives' frames corrupted (truncated, foreign identifier, destroyed)
+    set: {duration_s: 60, emulator.faults.corrupt_frame_fraction: 0.01, emulator.faults.seed: 14}
     expect: {outcome: completed}
+  - name: corrupted-frames-10pct
+    description: 10 % of the drives' frames corrupted; two heartbeats lost in a row (300 ms
+      without one, the consumer time) happen within the minute, and the consumer trips
+    set: {duration_s: 60, emulator.faults.corrupt_frame_fraction: 0.10, emulator.faults.seed: 14}
+    expect: {outcome: tripped, fault: heartbeat_lost, fault_at_s: [0, 60]}
   - name: delay-cycles-mismatch
     description: the plant's delay a cycle shorter or longer than the design's k0 = 4
     set: {duration_s: 60}
@@ -70,7 +75,8 @@ groups:
     set: {duration_s: 60, compensation.strategy: conventional}
     expect: {outcome: tripped, fault: torque_saturated, fault_at_s: [0, 5]}
   - name: drive-refuses
-    description: the drive accepts 30 N m at most, the controller limits at 400 N m
+    description: the drive limits at 30 N m (its 0x6072), the controller at 400 N m; the drive
+      says so in its statusword (bit 11, internal limit active)
     set: {duration_s: 60, emulator.torque_limit_nm: 30}
     # The drive refuses the first command and says so in its next feedback.
     expect: {outcome: tripped, fault: command_refused, fault_at_s: [0.04, 0.04]}

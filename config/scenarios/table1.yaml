@@ -7,7 +7,8 @@ bench:
   inertia_kgm2: 0.72      # J_s
   viscous_friction_nms: 0.0
   substep_s: 0.001        # shaft integration sub-step of the emulator
-  bus: can                # frames through the CAN codec (can) or messages as they are (ideal)
+  bus: canopen            # CANopen frames through the master and the emulated CiA 402 drives
+                          # (canopen), or the controller's messages as they are (ideal)
   delay:
     k0: 4                 # integer part of the command delay, cycles
     lambda: 0.5           # fractional part
@@ -40,3 +41,9 @@ protection:               # the controller's protective logic (include/wtsim/con
   frozen_sensor_cycles: 25      # speed unchanged this long while the torque should move it
   frozen_min_change_radps: 0.01
   fault_ramp_s: 0.2             # torque ramp to zero on a fault
+can:                      # the CANopen bus (include/wtsim/bench/bus_config.hpp)
+  drive_file: ../drives/wtsim-emulated.yaml                # the drive motor, node 1
+  generator_file: ../drives/wtsim-emulated-generator.yaml  # the generator, node 2
+  generator_mode: commanded  # commanded (CST, the generator law) | measured (its own controller
+                             # sets its torque; 0x6077 read) | none (the drive motor alone)
+  master_node: 16            # the controller's node id (its heartbeat 0x710)

@@ -1,23 +1,31 @@
-// wtsim-controller: the 40 ms periodic SCHED_FIFO task. Each cycle: SYNC, wait for this cycle's
-// feedback up to realtime.feedback_timeout_s, compute the compensated torque through the
-// configured strategy (the same ControllerCore as the offline bench), send the command.
+// wtsim-controller: the 40 ms periodic SCHED_FIFO task and the bus's CANopen master. It brings
+// the drives (the scenario's drive files) up: NMT reset communication and each boot-up, their
+// device type and identity checked, the configuration written by SDO (CST, the mapping, the
+// heartbeat, the file's own writes), NMT start, and the CiA 402 walk to Operation enabled, each
+// step with its timeout; then every cycle: SYNC, the drives' TPDOs up to
+// realtime.feedback_timeout_s, the compensated torque through the configured strategy (the same
+// ControllerCore as the offline bench), the RPDOs (controlword, target torque in ‰ of the rated
+// torque).
 //
 // Faults and their policy (the protective logic is the core's, protection.hpp, the same as
 // offline):
 //   - feedback missing or the bus down: the last speed is held, the event counted and logged,
-//     the cycle goes on (sends that fail are counted); an outage shorter than
-//     protection.max_missing_feedback cycles is ridden through and the run resumes by itself;
-//   - a latched fault (feedback missing for that many cycles, a drive fault, over/underspeed, a
-//     frozen sensor, a non-finite value, torque limited too long, or
-//     realtime.max_consecutive_overruns overruns in a row): the torque ramps to zero over
-//     protection.fault_ramp_s, the drive is disabled, and the program stops with exit status 3.
-//     Leaving a fault takes an explicit reset: restarting this program (which starts the drive
-//     with the reset-fault bit only when --reset-drive-fault is given).
-//   - SIGINT/SIGTERM: the same ramp (a controlled stop), then exit 0.
+//     the cycle goes on; an outage shorter than protection.max_missing_feedback cycles is ridden
+//     through and the run resumes by itself;
+//   - a latched fault (feedback missing for that many cycles, a drive's fault bit, a lost
+//     heartbeat, a drive that reset or left operational, over/underspeed, a frozen sensor, a
+//     non-finite value, torque limited too long, or realtime.max_consecutive_overruns overruns in
+//     a row): the torque ramps to zero over protection.fault_ramp_s, then the clean stop (the
+//     drives disabled: switched on, not enabled; NMT pre-operational), exit status 3. Leaving a
+//     drive's fault takes an explicit reset: --reset-drive-fault (the fault-reset edge at the
+//     start-up); nothing else sends one.
+//   - a start-up that fails (a drive that does not boot, answers an abort, has the wrong
+//     identity, does not reach Operation enabled): the error names the node, the step, the object
+//     and the abort code; no torque was sent; exit status 4.
+//   - SIGINT/SIGTERM: the same ramp and clean stop, then exit 0.
 //
-// Exit status: 0 after a clean stop (duration reached, or a signal: zero torque with the drive
-// disabled sent, telemetry and summary flushed); 2 on bad configuration or missing rights; 3
-// after a trip (the same clean stop; "stopped_by" and "fault" in the summary say why).
+// Exit status: 0 after a clean stop (duration reached, or a signal); 2 on bad configuration or
+// missing rights; 3 after a trip; 4 when the start-up failed.
 
 #include <spdlog/spdlog.h>
 
@@ -27,7 +35,7 @@
 
 #include "rt_support.hpp"
 #include "sd_supervisor.hpp"
-#include "wtsim/can/controller_node.hpp"
+#include "wtsim/bench/controller_node.hpp"
 #include "wtsim/can/socketcan.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/io/atomic_file.hpp"
@@ -62,17 +70,19 @@ int run(const Options& o) {
                                wind ? &*wind : nullptr);
   const sim::OperatingPoint op = sim::initial_operating_point(s);
   core.reset(0.0, op.speed_radps);
-  if (o.reset_drive_fault) core.request_drive_reset();  // the first command carries the bit
-  const can::Codec codec(s.can);
-  can::SocketCanTransport socket(o.interface,
-                                 {s.can.feedback_id(), s.can.heartbeat_id(s.can.drive_node)});
+  canopen::Master master(bench::master_config(s.can));
+  std::vector<std::uint32_t> ids;  // what the master hears: TPDO1, SDO answers, EMCY, NMT
+  for (std::size_t i = 0; i < master.node_count(); ++i) {
+    const std::uint32_t n = master.plan(i).node_id;
+    ids.insert(ids.end(), {0x180 + n, 0x580 + n, 0x080 + n, 0x700 + n});
+  }
+  can::SocketCanTransport socket(o.interface, ids);
   std::atomic<std::uint64_t> cycles_done{0};  // stored by the loop, read by sd (writer thread)
   apps::SdSupervisor sd(cycles_done);         // declared before the writer that calls it
   apps::BackgroundWriter writer(o.telemetry, o.bus_log, o.interface,
                                 static_cast<std::size_t>(s.realtime.telemetry_ring));
   apps::LoggingTransport logged(socket, writer.frames());
-  can::FrameLink link(logged, codec);
-  can::ControllerNode node(core, link);
+  bench::ControllerNode node(core, master, logged, s.can.generator_mode);
   dsp::Histogram wake(1e-6, 40000), s2c(1e-6, 40000), compute(1e-6, 40000);  // s, to 40 ms
   writer.on_tick([&sd] { sd.tick(); });  // systemd: READY=1, then WATCHDOG=1 while cycles advance
   apps::install_stop_signals();  // before the writer thread starts: it inherits SIGPIPE ignored
@@ -87,30 +97,71 @@ int run(const Options& o) {
   const auto period_ns = static_cast<std::int64_t>(std::llround(period * 1e9));
   const auto timeout_ns =
       static_cast<std::int64_t>(std::llround(s.realtime.feedback_timeout_s * 1e9));
+  auto clock = [] { return rt::monotonic_ns(); };
+  std::uint64_t cycle = 0;
+  auto log_events = [&] {
+    for (const canopen::MasterEvent& e : node.events()) {
+      writer.events().try_push({apps::LogEvent::kCanopen, cycle,
+                                static_cast<double>(e.emcy.error_code), e.node,
+                                static_cast<std::uint8_t>(e.kind)});
+    }
+  };
+  // ---- the start-up: up to NMT start by SDO (no cycle needed), then cycles to Operation
+  // enabled; torque 0 throughout ----
+  const std::int64_t startup_begin = rt::monotonic_ns();
+  node.start(startup_begin);
+  if (o.reset_drive_fault) {  // the explicit reset: the fault-reset edge on the way up
+    for (std::size_t i = 0; i < master.node_count(); ++i) {
+      if (master.plan(i).commanded) master.request_fault_reset(i);
+    }
+  }
+  while (!master.failed() && master.phase() < canopen::MasterPhase::kEnabling &&
+         !apps::g_stop.load(std::memory_order_relaxed)) {
+    node.pump(rt::monotonic_ns() + 1'000'000, clock);
+  }
   rt::PeriodicTimer timer(period_ns);
-  const std::int64_t t0 = rt::monotonic_ns() + period_ns;
-  timer.start(t0);
+  timer.start(rt::monotonic_ns() + period_ns);
+  std::uint64_t startup_cycles = 0;  // from NMT start to Operation enabled (RPDOs with torque 0)
+  while (!master.failed() && !master.ready() && !apps::g_stop.load(std::memory_order_relaxed)) {
+    ++startup_cycles;
+    timer.wait();
+    const std::int64_t woke = rt::monotonic_ns();
+    node.begin_cycle(woke);
+    node.receive(woke + timeout_ns, clock);
+    node.finish_startup_cycle(rt::monotonic_ns());
+    log_events();
+    timer.finish_cycle();
+  }
+  const std::int64_t startup_end = rt::monotonic_ns();
   std::string stopped_by = "duration";
   int exit_code = 0;
+  if (master.failed()) {
+    stopped_by = "startup_failed";
+    exit_code = 4;
+    spdlog::error("wtsim-controller: start-up failed: {}", canopen::describe(master.error()));
+  } else if (!master.ready()) {
+    stopped_by = "signal";
+  } else {
+    spdlog::info("wtsim-controller: drives in Operation enabled after {:.3f} s",
+                 static_cast<double>(startup_end - startup_begin) * 1e-9);
+  }
+  const bool run_cycles = master.ready();
+  const std::int64_t t0 = timer.deadline();
   bool fault_logged = false;
-  std::uint64_t cycle = 0;
-  std::uint8_t heartbeat_div = 0;
   // ---- the cyclic loop: no allocation, no blocking locks, no file I/O, no formatting ----
-  for (; cycle < cycles; ++cycle) {
+  for (; run_cycles && cycle < cycles; ++cycle) {
     const std::int64_t latency = timer.wait();
     const std::int64_t woke = timer.deadline() + latency;
     const double t = static_cast<double>(timer.deadline() - t0) * 1e-9;
     if (apps::g_stop.load(std::memory_order_relaxed)) {
       core.raise_fault(control::FaultCause::kStopRequested, t);
     }
-    node.begin_cycle(t);
+    node.begin_cycle(woke);
     apps::RtRecord r;
-    r.feedback_ok = node.complete_cycle(t, woke + timeout_ns, r.rec);
+    node.receive(woke + timeout_ns, clock);
+    node.finish_cycle(t, r.rec, rt::monotonic_ns());
+    r.feedback_ok = node.feedback_fresh();
     const std::int64_t sent = rt::monotonic_ns();
-    if (++heartbeat_div >= 25) {
-      heartbeat_div = 0;
-      link.send(can::HeartbeatMsg{s.can.controller_node, can::kNmtOperational});
-    }
     wake.record(static_cast<double>(latency) * 1e-9);
     s2c.record(static_cast<double>(sent - woke) * 1e-9);
     r.wakeup_latency_us = static_cast<double>(latency) * 1e-3;
@@ -118,6 +169,7 @@ int run(const Options& o) {
     r.compute_us = static_cast<double>(rt::monotonic_ns() - woke) * 1e-3;  // busy time
     writer.telemetry().try_push(r);
     cycles_done.store(cycle + 1, std::memory_order_relaxed);
+    log_events();
     if (!r.feedback_ok) {
       writer.events().try_push({apps::LogEvent::kFeedbackMissing, cycle,
                                 static_cast<double>(core.protection().missing_in_row())});
@@ -127,7 +179,7 @@ int run(const Options& o) {
       writer.events().try_push(
           {apps::LogEvent::kTrip, cycle, static_cast<double>(static_cast<int>(core.fault()))});
     }
-    if (core.stopped()) {  // the fault ramp is over: zero torque, drive disabled
+    if (core.stopped()) {  // the fault ramp is over: zero torque sent
       ++cycle;
       break;
     }
@@ -140,16 +192,33 @@ int run(const Options& o) {
       }
     }
   }
-  // ---- clean stop ----
+  // ---- clean stop: torque 0, the drives disabled (switched on), NMT pre-operational ----
   if (core.stopped()) {
     const bool requested = core.fault() == control::FaultCause::kStopRequested;
     stopped_by = requested ? "signal" : std::string(control::to_string(core.fault()));
     exit_code = requested ? 0 : 3;
   }
   sd.stopping(stopped_by);
-  node.send_stop();
+  const std::int64_t stop_begin = rt::monotonic_ns();
+  if (master.phase() != canopen::MasterPhase::kIdle && !master.stopped()) {
+    node.begin_stop(stop_begin);
+    // Bounded: each drive state has its state-step timeout inside the master (then kFailed).
+    for (int k = 0; k < 500 && !master.stopped() && !master.failed(); ++k) {
+      timer.finish_cycle();
+      timer.wait();
+      const std::int64_t woke = rt::monotonic_ns();
+      node.begin_cycle(woke);
+      node.receive(woke + timeout_ns, clock);
+      node.finish_startup_cycle(rt::monotonic_ns());
+      log_events();
+    }
+  }
+  const bool stopped_clean = master.stopped();
+  if (!stopped_clean && master.failed() && exit_code != 4) {
+    spdlog::error("wtsim-controller: stop: {}", canopen::describe(master.error()));
+  }
   writer.stop();
-  const can::ControllerNodeStats& ns = node.stats();
+  const bench::ControllerNodeStats& ns = node.stats();
   const can::BusStats& bs = socket.stats();
   nlohmann::json j;
   j["program"] = "wtsim-controller";
@@ -163,8 +232,32 @@ int run(const Options& o) {
   j["stopped_by"] = stopped_by;
   j["overruns"] = timer.overruns();
   j["feedback_missing"] = ns.feedback_missing;
-  j["feedback_stale"] = ns.feedback_stale;
+  j["feedback_late"] = ns.feedback_late;
   j["drive_faulted_cycles"] = ns.drive_faulted_cycles;
+  j["drive_limited_cycles"] = ns.drive_limited_cycles;
+  j["targets_clamped"] = ns.targets_clamped;
+  j["startup_s"] = static_cast<double>(startup_end - startup_begin) * 1e-9;
+  j["startup_cycles"] = startup_cycles;
+  j["stop_s"] = static_cast<double>(rt::monotonic_ns() - stop_begin) * 1e-9;
+  j["stopped_clean"] = stopped_clean;
+  j["startup_error"] =
+      master.failed() ? nlohmann::json(canopen::describe(master.error())) : nlohmann::json(nullptr);
+  nlohmann::json nodes = nlohmann::json::array();
+  for (std::size_t i = 0; i < master.node_count(); ++i) {
+    const canopen::NodeStatus& st = master.status(i);
+    nodes.push_back({{"node", st.node_id},
+                     {"commanded", master.plan(i).commanded},
+                     {"drive_state", st.drive_state ? canopen::to_string(*st.drive_state) : "none"},
+                     {"statusword", st.statusword},
+                     {"tpdos", st.tpdo_count},
+                     {"tpdo_missed", st.tpdo_missed},
+                     {"emcy_count", st.emcy_count},
+                     {"last_emcy", st.last_emcy.error_code},
+                     {"heartbeat_lost", st.heartbeat_lost},
+                     {"clamped_targets", st.clamped_targets}});
+  }
+  j["nodes"] = nodes;
+  j["master_phase"] = canopen::to_string(master.phase());
   const control::ProtectionStats& ps = core.protection_stats();
   const bool tripped = core.faulted() && core.fault() != control::FaultCause::kStopRequested;
   j["fault"] = tripped ? nlohmann::json{{"cause", std::string(control::to_string(core.fault()))},
@@ -175,14 +268,12 @@ int run(const Options& o) {
                      {"limited_cycles", ps.limited_cycles},
                      {"faults", ps.faults},
                      {"resets", ps.resets}};
-  j["frames_rejected"] = bs.rejected;
+  j["frames_rejected"] = ns.frames_rejected;
   j["send_failures"] = ns.send_failures;
   j["bus"] = {{"sent", bs.sent},
               {"received", bs.received},
               {"send_buffer_full", bs.send_buffer_full},
               {"send_errors", bs.send_errors},
-              {"clamped", bs.clamped},
-              {"refused", bs.refused},
               {"error_frames", bs.error_frames},
               {"bus_off", bs.bus_off},
               {"controller_problems", bs.controller_problems},
@@ -210,6 +301,7 @@ int main(int argc, char** argv) {
   apps::add_common_options(app, o, "run time (default: the scenario's duration_s)");
   app.add_option("--telemetry", o.telemetry, "write every cycle's telemetry as CSV");
   app.add_flag("--reset-drive-fault", o.reset_drive_fault,
-               "the explicit reset: the first command asks the drive to clear a latched fault");
+               "the explicit reset: a drive found in Fault at the start-up gets the fault-reset "
+               "edge (controlword bit 7) and is walked on to Operation enabled");
   return apps::run_program("wtsim-controller", app, argc, argv, [&] { return run(o); });
 }

@@ -40,6 +40,8 @@ const char* event_text(LogEvent::Kind k) {
       return "watchdog tripped: torque ramped to zero";
     case LogEvent::kTrip:
       return "latched, torque ramps to zero";
+    case LogEvent::kCanopen:
+      return "CANopen";
     case LogEvent::kNote:
       return "note";
   }
@@ -165,6 +167,16 @@ void BackgroundWriter::drain() {
   LogEvent e{};
   while (events_.try_pop(e)) {
     if (e.kind == LogEvent::kNote) continue;
+    if (e.kind == LogEvent::kCanopen) {
+      const auto k = static_cast<canopen::MasterEventKind>(e.code);
+      if (k == canopen::MasterEventKind::kEmcy) {
+        spdlog::warn("cycle {}: node {}: EMCY 0x{:04X}", e.cycle, e.node,
+                     static_cast<unsigned>(e.value));
+      } else {
+        spdlog::warn("cycle {}: node {}: {}", e.cycle, e.node, canopen::to_string(k));
+      }
+      continue;
+    }
     if (e.kind == LogEvent::kTrip) {
       spdlog::warn("cycle {}: {}: {}", e.cycle, event_text(e.kind),
                    control::to_string(static_cast<control::FaultCause>(e.value)));

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "wtsim/can/transport.hpp"
+#include "wtsim/canopen/master.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/control/telemetry.hpp"
 #include "wtsim/dsp/histogram.hpp"
@@ -61,11 +62,14 @@ struct LogEvent {
     kDriveFault,
     kWatchdog,
     kTrip,
+    kCanopen,  // a CANopen master event: node, code (the MasterEventKind), value (EMCY code)
     kNote
   };
   Kind kind;
   std::uint64_t cycle;
   double value;
+  std::uint8_t node = 0;
+  std::uint8_t code = 0;
 };
 
 struct RtRecord {

@@ -58,10 +58,10 @@ void protection_table(std::ostringstream& os, const Campaign& c,
   os << "What the controller did under each injected fault, against what the campaign file "
         "expects. Deviation metrics are those of the run up to its end (a tripped run's only "
         "until its trip; – when it stopped before its metrics window); counters: cycles on held "
-        "feedback, feedback rejected as stale, frames "
-        "rejected by the codec, cycles torque-limited, the drive's watchdog trips.\n\n";
+        "feedback, feedback that came after its deadline (late), frames "
+        "rejected by the CANopen master, cycles torque-limited, the drives' watchdog trips.\n\n";
   os << "| run | fault injected | expected | controller | as expected | acc. dev. RMS rel. "
-        "(aligned) | speed dev. peak aligned (rad/s) | held | stale | rejected | limited | drive "
+        "(aligned) | speed dev. peak aligned (rad/s) | held | late | rejected | limited | drive "
         "watchdog |\n";
   os << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const RunRecord& r : rows) {
@@ -82,7 +82,7 @@ void protection_table(std::ostringstream& os, const Campaign& c,
        << expected << " | " << what_happened(m) << " | " << (ok ? "yes" : "**NO**: " + why) << " | "
        << cell(m, &sim::Deviations::acc_dev_rms_rel) << " | "
        << cell(m, &sim::Deviations::speed_dev_peak_radps) << " | " << m.feedback_held << " | "
-       << m.feedback_stale << " | " << m.frames_rejected << " | " << m.limited_cycles << " | "
+       << m.feedback_late << " | " << m.frames_rejected << " | " << m.limited_cycles << " | "
        << m.watchdog_trips << " |\n";
   }
   os << "\n";

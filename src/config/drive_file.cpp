@@ -7,6 +7,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "wtsim/bench/bus_config.hpp"
 #include "wtsim/config/yaml_reader.hpp"
 
 namespace wtsim::config {
@@ -185,33 +186,11 @@ DriveFile load_drive_file(const std::string& path, const std::vector<std::string
 
 canopen::DriveDeviceConfig emulated_device_config(const DriveFile& f, std::uint8_t master_node,
                                                   std::uint16_t master_consumer_ms) {
-  const canopen::NodePlan& p = f.plan;
-  canopen::DriveDeviceConfig c;
-  c.node_id = p.node_id;
-  const double e = std::log10(p.units.velocity_unit_rpm);
-  const double er = std::round(e);
-  if (std::abs(e - er) > 1e-9 || er < -6 || er > 3) {
-    throw ConfigError(f.source + ": key 'velocity_unit_rpm': found " +
-                      std::to_string(p.units.velocity_unit_rpm) +
-                      ", expected a power of ten from 1e-6 to 1000 min^-1 for the emulated drive");
-  }
-  c.velocity_exponent = static_cast<std::int8_t>(er);
-  c.rated_torque_mnm = p.units.rated_torque_mnm();
-  c.max_torque_permille = static_cast<std::uint16_t>(p.units.max_torque_permille);
-  c.heartbeat_producer_ms = p.heartbeat_producer_ms;
-  c.heartbeat_consumer =
-      master_consumer_ms == 0 ? 0u : (std::uint32_t{master_node} << 16) | master_consumer_ms;
-  if (p.identity) {
-    c.identity.vendor_id = p.identity->vendor_id;
-    c.identity.product_code = p.identity->product_code;
-  }
-  if (!f.name.empty()) c.identity.device_name = f.name;
   try {
-    canopen::validate(c);
-  } catch (const std::invalid_argument& ex) {
-    throw ConfigError(f.source + ": the emulated drive cannot be this drive: " + ex.what());
+    return bench::emulated_device_config({f.name, f.plan}, master_node, master_consumer_ms);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(f.source + ": the emulated drive cannot be this drive: " + e.what());
   }
-  return c;
 }
 
 }  // namespace wtsim::config

@@ -1,5 +1,6 @@
 #include "wtsim/config/scenario.hpp"
 
+#include "wtsim/config/drive_file.hpp"
 #include "wtsim/config/yaml_reader.hpp"
 #include "wtsim/model/aero.hpp"
 
@@ -147,7 +148,8 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   e.viscous_friction_nms =
       bench.number("viscous_friction_nms", non_negative(), e.viscous_friction_nms);
   e.substep_s = bench.number("substep_s", Range{1e-6, d.period_s}, e.substep_s);
-  s.bus_codec = bench.choice("bus", {"can", "ideal"}, s.bus_codec ? "can" : "ideal") == "can";
+  s.canopen_bus =
+      bench.choice("bus", {"canopen", "ideal"}, s.canopen_bus ? "canopen" : "ideal") == "canopen";
   if (bench.has("initial_speed_radps")) {
     s.initial_speed_radps = bench.number("initial_speed_radps", Range{-1e4, 1e4});
   } else {
@@ -213,25 +215,71 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     m->finish();
   }
   s.settle_s = std::min(s.settle_s, 0.5 * s.duration_s);
-  if (auto can = doc.optional_map("can")) {
-    s.can.drive_node =
-        static_cast<std::uint8_t>(can->integer("drive_node", 1, 127, s.can.drive_node));
-    s.can.controller_node =
-        static_cast<std::uint8_t>(can->integer("controller_node", 1, 127, s.can.controller_node));
-    s.can.sync_id = static_cast<std::uint32_t>(
-        can->integer("sync_id", 1, 0x7FF, static_cast<int>(s.can.sync_id)));
-    try {
-      can::validate(s.can);
-    } catch (const std::invalid_argument& ex) {
-      can->fail("drive_node", std::string("a consistent CAN configuration (") + ex.what() + ")");
+  {
+    bench::BusConfig& bc = s.can;
+    const std::optional<MapReader> can = doc.optional_map("can");
+    const std::string mode_name =
+        can ? can->choice("generator_mode", {"commanded", "measured", "none"},
+                          bench::to_string(bc.generator_mode))
+            : std::string(bench::to_string(bc.generator_mode));
+    bc.generator_mode = *bench::parse_generator_mode(mode_name);
+    const bool needs_generator = bc.generator_mode != bench::GeneratorMode::kNone;
+    auto drive_file = [&](const char* key, const char* node_key, bench::BusNode& out) {
+      if (!can || !can->has(key)) {
+        if (s.canopen_bus) {
+          (can ? *can : doc)
+              .fail(can ? key : "can",
+                    std::string("a drive file (config/drives/*.yaml) for ") +
+                        (std::string(key) == "drive_file" ? "the drive motor" : "the generator") +
+                        " (required with bench.bus: canopen)");
+        }
+        if (can) can->raw(key);
+        return;
+      }
+      const DriveFile f = load_drive_file(can->path_value(key));
+      out.name = f.name;
+      out.plan = f.plan;
+      out.plan.node_id = static_cast<std::uint8_t>(can->integer(node_key, 1, 127, f.plan.node_id));
+    };
+    drive_file("drive_file", "drive_node", bc.drive);
+    if (needs_generator) {
+      bench::BusNode g;
+      drive_file("generator_file", "generator_node", g);
+      if (s.canopen_bus) bc.generator = g;
+    } else if (can) {
+      can->raw("generator_file");
+      can->raw("generator_node");
     }
-    can->finish();
+    if (can) {
+      bc.master_node =
+          static_cast<std::uint8_t>(can->integer("master_node", 1, 127, bc.master_node));
+      bc.master_heartbeat_ms = static_cast<std::uint16_t>(
+          can->integer("master_heartbeat_ms", 0, 65535, bc.master_heartbeat_ms));
+      bc.drive_consumer_ms = static_cast<std::uint16_t>(
+          can->integer("drive_consumer_ms", 0, 65535, bc.drive_consumer_ms));
+      if (bc.drive_consumer_ms != 0 && bc.drive_consumer_ms <= bc.master_heartbeat_ms) {
+        can->fail("drive_consumer_ms", "0 (not watched), or above master_heartbeat_ms (" +
+                                           std::to_string(bc.master_heartbeat_ms) + ")");
+      }
+      bc.emulate_generator = can->boolean("emulate_generator", bc.emulate_generator);
+      if (s.canopen_bus) {
+        try {
+          bench::validate(bc);
+        } catch (const std::invalid_argument& ex) {
+          can->fail("drive_node", std::string("a consistent CANopen bus (") + ex.what() + ")");
+        }
+      }
+      can->finish();
+    }
+    s.controller.generator_measured = bc.generator_mode == bench::GeneratorMode::kMeasured;
   }
   if (auto em = doc.optional_map("emulator")) {
     e.watchdog_cycles = em->integer("watchdog_cycles", 0, 100000, e.watchdog_cycles);
-    e.watchdog_ramp_s = em->number("watchdog_ramp_s", non_negative(), e.watchdog_ramp_s);
-    e.torque_limit_nm =
-        em->number("torque_limit_nm", Range{0.0, can::kTorqueMax, true, false}, e.torque_limit_nm);
+    if (em->has("torque_limit_nm")) {
+      e.torque_limit_nm = em->number("torque_limit_nm", Range{0.0, 1e6, true, false});
+    } else {
+      em->raw("torque_limit_nm");
+    }
     if (auto f = em->optional_map("faults")) {
       emulator::FaultInjection& fi = e.faults;
       fi.drop_feedback_fraction =
@@ -246,10 +294,10 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
       }
       fi.corrupt_frame_fraction =
           f->number("corrupt_frame_fraction", Range{0.0, 1.0}, fi.corrupt_frame_fraction);
-      if (fi.corrupt_frame_fraction > 0.0 && !s.bus_codec) {
+      if (fi.corrupt_frame_fraction > 0.0 && !s.canopen_bus) {
         f->fail("corrupt_frame_fraction",
                 "0 with bench.bus: ideal (there are no frames to "
-                "corrupt; use bench.bus: can)");
+                "corrupt; use bench.bus: canopen)");
       }
       fi.seed =
           static_cast<std::uint64_t>(f->integer("seed", 0, 2147483647L, static_cast<int>(fi.seed)));
@@ -278,13 +326,16 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   // runs about whatever speed it starts at (standstill by default): its speed trips are left
   // out, and the divergence limit still stops a runaway.
   control::ProtectionConfig& pc = cc.protection;
-  pc.torque_limit_nm = e.torque_limit_nm;
+  if (s.canopen_bus) {  // the drive file's: the most the master sends the drive motor
+    const canopen::DriveUnits& u = s.can.drive.plan.units;
+    pc.torque_limit_nm = u.max_torque_permille * u.rated_torque_nm / 1000.0;
+  }
   pc.overspeed_radps = s.divergence_speed_radps;
   pc.underspeed_radps = -s.divergence_speed_radps;
   pc.speed_trips = !sine;
   if (auto p = doc.optional_map("protection")) {
     pc.torque_limit_nm =
-        p->number("torque_limit_nm", Range{0.0, can::kTorqueMax, true, false}, pc.torque_limit_nm);
+        p->number("torque_limit_nm", Range{0.0, 1e6, true, false}, pc.torque_limit_nm);
     pc.torque_rate_limit_nmps = p->number("torque_rate_limit_nmps", Range{0.0, 1e9, false, true},
                                           pc.torque_rate_limit_nmps);
     pc.max_saturated_cycles =
@@ -319,6 +370,11 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     p->finish();
   }
   e.delay_s = (plant_k0 + plant_lambda) * d.period_s;
+  if (s.canopen_bus && plant_k0 < 1) {
+    doc.fail(doc.has("plant") ? "plant" : "bench",
+             "a delay of at least one cycle (delay.k0 >= 1) with bench.bus: canopen: a "
+             "synchronous RPDO acts at the SYNC after the one of its cycle");
+  }
   doc.finish();
   try {
     model::validate(d);

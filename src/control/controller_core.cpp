@@ -57,7 +57,8 @@ model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh,
   } else {
     rec.wind_mps = wind_->speed(t);
     rec.aero_torque_nm = turbine_->aero_torque_bench(rec.wind_mps, w);
-    generator = turbine_->generator_torque_bench(w, t);
+    generator =
+        c_.generator_measured ? good.generator_torque_nm : turbine_->generator_torque_bench(w, t);
   }
   rec.delta_torque_nm = rec.aero_torque_nm - generator;
   model::CommandMsg cmd;
@@ -87,7 +88,6 @@ model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh,
     cmd.control |= model::kControlResetFault;
     reset_pending_ = false;
   }
-  cmd.counter = fb.counter;
   return cmd;
 }
 

@@ -31,6 +31,10 @@ std::string_view to_string(FaultCause c) {
       return "overruns";
     case FaultCause::kStopRequested:
       return "stop_requested";
+    case FaultCause::kHeartbeatLost:
+      return "heartbeat_lost";
+    case FaultCause::kDriveLost:
+      return "drive_lost";
   }
   return "unknown";
 }
@@ -167,7 +171,7 @@ model::CommandMsg Protection::limit(double drive_nm, double generator_nm, double
   if (c_.max_saturated_cycles > 0 && limited_level_ >= c_.max_saturated_cycles) {
     raise(FaultCause::kTorqueSaturated, t);
   }
-  return {d, g, model::kControlEnable, 0};
+  return {d, g, model::kControlEnable};
 }
 
 model::CommandMsg Protection::ramp_down() noexcept {
@@ -175,9 +179,9 @@ model::CommandMsg Protection::ramp_down() noexcept {
   ++ramp_cycles_;
   const double ramp = c_.fault_ramp_s;
   const double x = ramp > 0.0 ? 1.0 - ramp_cycles_ * period_s_ / ramp : 0.0;
-  model::CommandMsg m{0.0, 0.0, 0, 0};
+  model::CommandMsg m{0.0, 0.0, 0};
   if (x > 1e-9) {
-    m = {ramp_drive_ * x, ramp_generator_ * x, model::kControlEnable, 0};
+    m = {ramp_drive_ * x, ramp_generator_ * x, model::kControlEnable};
   } else {
     phase_ = ProtectionPhase::kStopped;
   }

@@ -1,6 +1,7 @@
 #include "wtsim/emulator/emulator_core.hpp"
 
 #include <cmath>
+#include <string>
 
 #include "wtsim/model/random.hpp"
 
@@ -8,19 +9,36 @@ namespace wtsim::emulator {
 
 using model::uniform01;
 
+void validate(const EmulatorConfig& c) {
+  auto fail = [](const std::string& what) { throw model::ParameterError(what); };
+  if (!(c.period_s > 0.0))
+    fail("emulator period " + std::to_string(c.period_s) + " s: expected > 0");
+  if (!(c.delay_s >= c.period_s)) {
+    fail("emulator delay " + std::to_string(c.delay_s) + " s: expected at least one period (" +
+         std::to_string(c.period_s) +
+         " s): a synchronous RPDO acts at the SYNC after its cycle's, so k0 >= 1 on CANopen");
+  }
+  if (c.watchdog_cycles < 0) fail("emulator watchdog_cycles: expected >= 0");
+  if (c.torque_limit_nm && !(*c.torque_limit_nm > 0.0)) {
+    fail("emulator torque_limit_nm: expected > 0");
+  }
+}
+
 EmulatorCore::EmulatorCore(const EmulatorConfig& c)
     : c_(c),
       plant_(c.inertia_kgm2, c.viscous_friction_nms, c.substep_s, c.initial_speed_radps,
              c.initial_torque_nm),
+      drive_(c.initial_torque_nm),
       rng_(c.faults.seed),
-      applied_delay_(1e-5, 200000) {}  // 10 us bins up to 2 s
+      applied_delay_(1e-5, 200000) {  // 10 us bins up to 2 s
+  validate(c);
+}
 
-std::optional<model::FeedbackMsg> EmulatorCore::on_sync(const model::SyncMsg& s,
-                                                        double t) noexcept {
+std::optional<ShaftSample> EmulatorCore::on_sync(double t) noexcept {
   advance_to(t);
+  previous_sync_t_ = last_sync_t_;
   last_sync_t_ = t;
-  last_sync_counter_ = s.counter;
-  sync_answered_ = false;
+  if (syncs_seen_ < 2) ++syncs_seen_;
   ++stats_.syncs;
   if (in_burst(t) || (c_.faults.drop_feedback_fraction > 0.0 &&
                       uniform01(rng_) < c_.faults.drop_feedback_fraction)) {
@@ -35,45 +53,60 @@ std::optional<model::FeedbackMsg> EmulatorCore::on_sync(const model::SyncMsg& s,
     }
     w = frozen_speed_;
   }
-  std::uint8_t status =
-      fault_ ? (model::kStatusFault | model::kStatusWatchdog) : model::kStatusEnabled;
-  if (refused_) status |= model::kStatusCommandRefused;
-  return model::FeedbackMsg{w, plant_.applied_torque(), status, s.counter};
+  return ShaftSample{w, drive_, generator_};
 }
 
-void EmulatorCore::on_command(const model::CommandMsg& c, double t) noexcept {
-  ++stats_.commands;
-  if (last_sync_t_ < 0.0 || c.counter != last_sync_counter_ || sync_answered_) {
-    ++stats_.commands_stale;  // stale or repeated: never acted on
-    return;
-  }
-  const double net = c.drive_torque_nm - c.generator_torque_nm;
-  if (!std::isfinite(net) || std::abs(c.drive_torque_nm) > c_.torque_limit_nm ||
-      std::abs(c.generator_torque_nm) > c_.torque_limit_nm) {
-    ++stats_.commands_refused;
-    refused_ = true;
-    return;
-  }
-  refused_ = false;
-  sync_answered_ = true;
-  if (fault_) {
-    if (!(c.control & model::kControlResetFault)) return;  // latched until an explicit reset
-    fault_ = false;
-    ++stats_.resets;
-  }
-  last_cmd_t_ = t;
-  armed_ = true;
+void EmulatorCore::on_actuated(double drive_nm, double generator_nm, unsigned mask,
+                               double t) noexcept {
+  mask &= kDrive | kGenerator;
+  if (mask == 0) return;
+  advance_to(t);
+  ++stats_.actuations;
   const double jitter = c_.faults.delay_jitter_s > 0.0
                             ? (2.0 * uniform01(rng_) - 1.0) * c_.faults.delay_jitter_s
                             : 0.0;
-  double apply = last_sync_t_ + c_.delay_s + jitter;
-  if (apply < t) {
+  // From the SYNC of the cycle that computed it: the one before this SYNC (one period back when
+  // there is none).
+  const bool at_sync = syncs_seen_ > 0 && last_sync_t_ == t;
+  const double cycle_sync = at_sync && syncs_seen_ > 1 ? previous_sync_t_ : t - c_.period_s;
+  double at = cycle_sync + c_.delay_s + jitter;
+  if (at < t) {
     ++stats_.commands_late;
-    apply = t;
+    at = t;
   }
-  applied_delay_.record(apply - last_sync_t_);
-  const double torque = (c.control & model::kControlEnable) ? net : 0.0;
-  if (!plant_.schedule(apply, torque)) ++stats_.commands_dropped;
+  applied_delay_.record(at - cycle_sync);
+  if (count_ == kMaxPending) {
+    ++stats_.commands_dropped;
+    return;
+  }
+  std::size_t i = count_;
+  while (i > 0 && pending_[i - 1].time > at) {  // equal times keep their order
+    pending_[i] = pending_[i - 1];
+    --i;
+  }
+  pending_[i] = {at, drive_nm, generator_nm, mask};
+  ++count_;
+  advance_to(t);  // one due now takes effect now
+}
+
+void EmulatorCore::set_now(unsigned machine, double torque_nm, double t) noexcept {
+  advance_to(t);
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < count_; ++i) {
+    Pending p = pending_[i];
+    p.mask &= ~machine;
+    if (p.mask != 0) pending_[kept++] = p;
+  }
+  count_ = kept;
+  double& held = machine == kGenerator ? generator_ : drive_;
+  if (torque_nm == held) return;
+  held = torque_nm;
+  ++stats_.direct_changes;
+  apply(t);
+}
+
+void EmulatorCore::apply(double t) noexcept {
+  plant_.schedule(t, drive_ - generator_);
 }
 
 bool EmulatorCore::in_burst(double t) const noexcept {
@@ -87,25 +120,19 @@ bool EmulatorCore::in_burst(double t) const noexcept {
   return phase < f.burst_cycles * c_.period_s;
 }
 
-void EmulatorCore::trip_watchdog(double t) noexcept {
-  fault_ = true;
-  ++stats_.watchdog_trips;
-  plant_.clear_pending();
-  // Ramp the held torque to zero in ten steps over the ramp time.
-  const double tau0 = plant_.applied_torque();
-  constexpr int kSteps = 10;
-  for (int i = 1; i <= kSteps; ++i) {
-    plant_.schedule(t + c_.watchdog_ramp_s * i / kSteps,
-                    tau0 * (1.0 - static_cast<double>(i) / kSteps));
-  }
-}
-
 void EmulatorCore::advance_to(double t) noexcept {
-  const double limit = c_.watchdog_cycles * c_.period_s;
-  if (armed_ && !fault_ && c_.watchdog_cycles > 0 && t - last_cmd_t_ > limit) {
-    // Integrate to the instant the watchdog expired, then ramp from there.
-    plant_.advance_to(last_cmd_t_ + limit);
-    trip_watchdog(last_cmd_t_ + limit);
+  std::size_t n = 0;
+  while (n < count_ && pending_[n].time <= t) {
+    const Pending& p = pending_[n];
+    plant_.advance_to(p.time);
+    if (p.mask & kDrive) drive_ = p.drive;
+    if (p.mask & kGenerator) generator_ = p.generator;
+    apply(p.time);
+    ++n;
+  }
+  if (n > 0) {
+    for (std::size_t i = n; i < count_; ++i) pending_[i - n] = pending_[i];
+    count_ -= n;
   }
   plant_.advance_to(t);
 }

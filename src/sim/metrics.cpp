@@ -133,7 +133,7 @@ struct CounterField {
 };
 constexpr CounterField kCounterFields[] = {
     {"feedback_held", &Metrics::feedback_held},
-    {"feedback_stale", &Metrics::feedback_stale},
+    {"feedback_late", &Metrics::feedback_late},
     {"feedback_invalid", &Metrics::feedback_invalid},
     {"limited_cycles", &Metrics::limited_cycles},
     {"frames_rejected", &Metrics::frames_rejected},

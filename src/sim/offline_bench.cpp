@@ -4,13 +4,18 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <utility>
 
-#include "wtsim/can/controller_node.hpp"
+#include <stdexcept>
+
+#include "wtsim/bench/controller_node.hpp"
+#include "wtsim/bench/emulator_node.hpp"
 #include "wtsim/can/corrupting_transport.hpp"
-#include "wtsim/can/emulator_node.hpp"
 #include "wtsim/can/in_process_bus.hpp"
+#include "wtsim/canopen/drive_device.hpp"
+#include "wtsim/canopen/master.hpp"
 #include "wtsim/control/telemetry.hpp"
 #include "wtsim/emulator/emulator_core.hpp"
 #include "wtsim/model/reference_turbine.hpp"
@@ -39,9 +44,170 @@ emulator::EmulatorConfig emulator_config(const BenchConfig& b, const OperatingPo
   emulator::EmulatorConfig e = b.emulator;
   e.period_s = b.controller.design.period_s;
   e.initial_speed_radps = op.speed_radps;
-  e.initial_torque_nm = op.command_nm;  // the steady state: the command held before t = 0
+  // The ideal bus: the steady state's command held before t = 0. CANopen: no torque before the
+  // drives are enabled and their first target takes effect.
+  e.initial_torque_nm = b.canopen_bus ? 0.0 : op.command_nm;
   return e;
 }
+
+namespace {
+
+double generator_law(const void* turbine, double speed_radps, double t) {
+  return static_cast<const model::Turbine*>(turbine)->generator_torque_bench(speed_radps, t);
+}
+
+// One cycle's conversation. The ideal bus: the core's messages as they are, with the CANopen
+// bus's timing (a command computed at t_k is actuated at t_{k+1}, EmulatorCore::on_actuated).
+class IdealBus {
+ public:
+  IdealBus(control::ControllerCore& core, emulator::EmulatorCore& emu, bench::GeneratorMode mode,
+           const model::Turbine* turbine)
+      : core_(core), emu_(emu), mode_(mode), turbine_(turbine) {}
+  void cycle(double t, control::ControlRecord& rec) {
+    const std::optional<emulator::ShaftSample> s = emu_.on_sync(t);
+    if (mode_ == bench::GeneratorMode::kMeasured) {
+      emu_.set_now(emulator::kGenerator, generator_law(turbine_, emu_.speed(), t), t);
+    }
+    if (have_) {
+      const bool on = (cmd_.control & model::kControlEnable) != 0;
+      double d = on ? cmd_.drive_torque_nm : 0.0, g = on ? cmd_.generator_torque_nm : 0.0;
+      unsigned mask = emulator::kDrive | emulator::kGenerator;
+      if (mode_ == bench::GeneratorMode::kNone) {
+        d -= g;
+        g = 0.0;
+      } else if (mode_ == bench::GeneratorMode::kMeasured) {
+        mask = emulator::kDrive;
+      }
+      emu_.on_actuated(d, g, mask, t);
+    }
+    model::FeedbackMsg fb;
+    if (s) {
+      fb.speed_radps = s->speed_radps;
+      fb.applied_torque_nm = s->drive_torque_nm - s->generator_torque_nm;
+      fb.generator_torque_nm = emu_.generator_torque();
+      fb.status = model::kStatusEnabled;
+    }
+    cmd_ = core_.step(fb, s.has_value(), t, rec);
+    have_ = true;
+  }
+
+ private:
+  control::ControllerCore& core_;
+  emulator::EmulatorCore& emu_;
+  bench::GeneratorMode mode_;
+  const model::Turbine* turbine_;
+  model::CommandMsg cmd_;
+  bool have_ = false;
+};
+
+// The CANopen bus: the controller's master and the emulated drives over the in-process frame
+// bus, in virtual time (nothing waits: every frame sent is there for the other side at once).
+class CanopenBus {
+ public:
+  CanopenBus(const BenchConfig& s, control::ControllerCore& core, emulator::EmulatorCore& emu,
+             const model::Turbine* turbine)
+      : period_ns_(std::llround(s.controller.design.period_s * 1e9)),
+        wire_(frames_.drive(), s.emulator.faults.corrupt_frame_fraction, s.emulator.faults.seed),
+        master_(bench::master_config(s.can)),
+        node_(core, master_, frames_.controller(), s.can.generator_mode),
+        drive_(bench::emulated_device_config(s.can.drive, s.can.master_node,
+                                             s.can.drive_consumer_ms, s.emulator.torque_limit_nm)) {
+    const bench::GeneratorMode mode = s.can.generator_mode;
+    if (mode != bench::GeneratorMode::kNone && s.can.emulate_generator) {
+      generator_.emplace(bench::emulated_generator_config(s.can, s.emulator.torque_limit_nm));
+    }
+    bench::GeneratorLaw law;
+    if (mode == bench::GeneratorMode::kMeasured) law = {&generator_law, turbine};
+    emulator_.emplace(emu, drive_, generator_ ? &*generator_ : nullptr, wire_,
+                      std::numeric_limits<std::int64_t>::max(), law);
+  }
+
+  // The start-up, from power on to every drive in Operation enabled; throws std::runtime_error
+  // with the master's error when it fails.
+  void start_up() {
+    wire_.set_active(false);  // the injected faults act on the run, not on the configuration
+    std::int64_t now = 0;
+    emulator_->power_on(now);
+    drain_controller_side();  // boot-ups before the master listens: NMT reset asks again
+    node_.start(now);
+    const std::int64_t limit = 600'000'000'000;  // 10 min of virtual time: far beyond timeouts
+    while (!master_.failed() && master_.phase() < canopen::MasterPhase::kEnabling && now < limit) {
+      exchange(now);
+      now += 1'000'000;  // 1 ms
+    }
+    while (!master_.failed() && !master_.ready() && now < limit) {
+      now += period_ns_;
+      cycle_frames(now, 0.0, nullptr);
+    }
+    if (!master_.ready()) {
+      throw std::runtime_error(
+          "CANopen start-up failed: " +
+          (master_.failed() ? canopen::describe(master_.error()) : std::string("no progress")));
+    }
+    epoch_ = now + period_ns_;
+    emulator_->set_epoch(epoch_);
+    wire_.set_active(true);
+  }
+
+  void cycle(std::size_t k, double t, control::ControlRecord& rec) {
+    const std::int64_t now = epoch_ + static_cast<std::int64_t>(k) * period_ns_;
+    // Between the cycles, the timers of both sides (heartbeats, their consumers, a drive's stop
+    // ramp) at kPollNs steps, as the real-time programs run them between their cycles.
+    if (k > 0) {
+      for (std::int64_t at = now - period_ns_ + kPollNs; at < now; at += kPollNs) {
+        auto clock = [at] { return at; };
+        emulator_->pump(at, clock);
+        node_.pump(at, clock);
+      }
+    }
+    cycle_frames(now, t, &rec);
+  }
+  const bench::ControllerNode& node() const { return node_; }
+  const bench::EmulatorNode& emulator() const { return *emulator_; }
+  const can::CorruptingTransport& wire() const { return wire_; }
+  const canopen::Master& master() const { return master_; }
+
+ private:
+  // rec null: a start-up cycle (torque 0, the core left alone).
+  void cycle_frames(std::int64_t now, double t, control::ControlRecord* rec) {
+    auto clock = [now] { return now; };
+    node_.begin_cycle(now);
+    emulator_->pump(now, clock);
+    node_.receive(now, clock);
+    if (rec != nullptr) {
+      node_.finish_cycle(t, *rec, now);
+    } else {
+      node_.finish_startup_cycle(now);
+    }
+    emulator_->pump(now, clock);
+  }
+  void exchange(std::int64_t now) {
+    auto clock = [now] { return now; };
+    for (int i = 0; i < 4; ++i) {  // request, answer, and the next request
+      emulator_->pump(now, clock);
+      node_.pump(now, clock);
+    }
+  }
+  void drain_controller_side() {
+    can::Frame f;
+    std::int64_t rx = 0;
+    while (frames_.controller().receive(f, 0, rx) == can::RecvStatus::kMessage) {
+    }
+  }
+
+  static constexpr std::int64_t kPollNs = 10'000'000;
+  std::int64_t period_ns_;
+  std::int64_t epoch_ = 0;
+  can::InProcessFrameBus frames_;
+  can::CorruptingTransport wire_;  // the drives' frames pass the fault injector
+  canopen::Master master_;
+  bench::ControllerNode node_;
+  canopen::DriveDevice drive_;
+  std::optional<canopen::DriveDevice> generator_;
+  std::optional<bench::EmulatorNode> emulator_;
+};
+
+}  // namespace
 
 RunResult run_offline(const BenchConfig& s) {
   const control::ControllerConfig& cc = s.controller;
@@ -65,18 +231,15 @@ RunResult run_offline(const BenchConfig& s) {
   controller.reset(0.0, w0);
   emulator::EmulatorCore emu(emulator_config(s, op));
 
-  // The bus: through the CAN codec, or ideal.
-  can::InProcessMessageBus ideal;
-  can::InProcessFrameBus frames;
-  const can::Codec codec(s.can);
-  // The drive's frames pass the fault injector (a no-op at fraction 0).
-  const emulator::FaultInjection& faults = s.emulator.faults;
-  can::CorruptingTransport drv_wire(frames.drive(), faults.corrupt_frame_fraction, faults.seed);
-  can::FrameLink ctl_frames(frames.controller(), codec), drv_frames(drv_wire, codec);
-  can::Link& ctl_link = s.bus_codec ? static_cast<can::Link&>(ctl_frames) : ideal.controller();
-  can::Link& drv_link = s.bus_codec ? static_cast<can::Link&>(drv_frames) : ideal.drive();
-  can::ControllerNode node(controller, ctl_link);
-  can::EmulatorNode drive(emu, drv_link);
+  // The bus: CANopen, or ideal.
+  std::optional<IdealBus> ideal;
+  std::optional<CanopenBus> bus;
+  if (s.canopen_bus) {
+    bus.emplace(s, controller, emu, turbine ? &*turbine : nullptr);
+    bus->start_up();
+  } else {
+    ideal.emplace(controller, emu, s.can.generator_mode, turbine ? &*turbine : nullptr);
+  }
 
   // References: the real turbine, raw and delayed by the plant's actual delay (the design's
   // unless the plant key says otherwise).
@@ -101,13 +264,13 @@ RunResult run_offline(const BenchConfig& s) {
   double prev_raw = w0, prev_aligned = w0;
   for (std::size_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
-    // One cycle of the conversation, in virtual time: nothing waits, every message is there.
-    emu.advance_to(t);
-    node.begin_cycle(t);
-    drive.pump(0, [t] { return t; });
+    // One cycle of the conversation, in virtual time: nothing waits, every frame is there.
     control::ControlRecord rec;
-    node.complete_cycle(t, 0, rec);
-    drive.pump(0, [t] { return t; });
+    if (bus) {
+      bus->cycle(k, t, rec);
+    } else {
+      ideal->cycle(t, rec);
+    }
 
     // References at t_k.
     double w_raw = 0.0, w_aligned = 0.0;
@@ -171,11 +334,18 @@ RunResult run_offline(const BenchConfig& s) {
   m.feedback_held = ps.feedback_held;
   m.feedback_invalid = ps.feedback_invalid;
   m.limited_cycles = ps.limited_cycles;
-  m.feedback_stale = node.stats().feedback_stale;
-  m.frames_rejected = ctl_link.stats().rejected;
-  m.frames_corrupted = drv_wire.corrupted();
-  m.commands_refused = emu.stats().commands_refused;
-  m.watchdog_trips = emu.stats().watchdog_trips;
+  if (bus) {
+    const bench::ControllerNodeStats& ns = bus->node().stats();
+    m.feedback_late = ns.feedback_late;
+    std::uint64_t length_errors = 0;
+    for (std::size_t i = 0; i < bus->master().node_count(); ++i) {
+      length_errors += bus->master().status(i).tpdo_length_errors;
+    }
+    m.frames_rejected = ns.frames_rejected + length_errors;
+    m.frames_corrupted = bus->wire().corrupted();
+    m.commands_refused = ns.drive_limited_cycles;
+    m.watchdog_trips = bus->emulator().stats().watchdog_trips;
+  }
   MetricInputs in{period,
                   static_cast<std::size_t>(s.settle_s / period),
                   s.hf_cutoff_hz,

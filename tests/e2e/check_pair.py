@@ -1,16 +1,24 @@
 #!/usr/bin/python3
 """Checks what tests/e2e/pair_in_vm.sh left in OUT against the behaviour wtsim documents.
 
-  check_pair.py OUT OFFLINE_TELEMETRY_CSV DBC
+  check_pair.py OUT OFFLINE_TELEMETRY_CSV DBC EDS
 
-Reads the DBC on its own (no wtsim code) to decode the candump log. Prints the figures it
-measured and exits non-zero on the first violated expectation.
+Reads the DBC and the EDS on their own (tests/e2e/canopen_dbc.py, no wtsim code) to decode the
+candump log of the CANopen session. Prints the figures it measured and exits non-zero when an
+expectation is violated.
 """
 import csv
 import json
+import math
 import os
 import re
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import canopen_dbc  # noqa: E402  (the independent DBC / EDS / candump reader)
+
+DBC = None
+RPM = 2 * math.pi / 60
 
 failures = []
 
@@ -31,35 +39,27 @@ def rc(path):
         return int(f.read().strip())
 
 
-def read_dbc(path):
-    msgs = {}
-    cur = None
-    for line in open(path):
-        m = re.match(r"^BO_ (\d+) (\w+): (\d+)", line)
-        if m:
-            cur = int(m.group(1))
-            msgs[cur] = {"name": m.group(2), "dlc": int(m.group(3)), "signals": {}}
-            continue
-        m = re.match(r"^ SG_ (\w+) : (\d+)\|(\d+)@1([+-]) \(([-\d.eE]+),([-\d.eE]+)\)", line)
-        if m:
-            msgs[cur]["signals"][m.group(1)] = (int(m.group(2)), int(m.group(3)),
-                                                m.group(4) == "-", float(m.group(5)),
-                                                float(m.group(6)))
-    return msgs
+def frames_of(frames, fid):
+    """The decoded signals of every frame with identifier fid, in order (by the DBC)."""
+    out = []
+    for _, f, d in frames:
+        if f == fid:
+            v = canopen_dbc.decode(DBC, f, d)
+            expect_quiet(v is not None, f"frame {f:03X}#{d.hex()} decodes with the DBC")
+            out.append(v)
+    return out
 
 
-def decode(dbc, frame_id, data):
-    msg = dbc.get(frame_id)
-    if msg is None or len(data) != msg["dlc"]:
-        return None
-    raw = int.from_bytes(data + bytes(8 - len(data)), "little")
-    out = {}
-    for name, (start, length, signed, factor, offset) in msg["signals"].items():
-        v = (raw >> start) & ((1 << length) - 1)
-        if signed and v >> (length - 1):
-            v -= 1 << length
-        out[name] = v * factor + offset
-    return msg["name"], out
+def expect_quiet(cond, what):
+    if not cond:
+        expect(False, what)
+
+
+def frame_bits(dlc, stuffing):
+    """Bits of a classical CAN data frame with an 11-bit identifier: 47 + 8 DLC without stuffing;
+    with the worst case of bit stuffing over the 34 + 8 DLC bits it applies to."""
+    bits = 47 + 8 * dlc
+    return bits + ((34 + 8 * dlc - 1) // 4 if stuffing else 0)
 
 
 def candump(path):
@@ -98,8 +98,12 @@ def pct(values, p):
 
 
 def main():
-    out, offline_csv, dbc_path = sys.argv[1:4]
-    dbc = read_dbc(dbc_path)
+    global DBC
+    out, offline_csv, dbc_path, eds_path = sys.argv[1:5]
+    DBC = canopen_dbc.read_dbc(dbc_path)
+    eds = canopen_dbc.read_eds(eds_path)
+    rated = 100.0  # N m: the shipped drive files (wtsim-emulated*.yaml), 0x6076 = 100000 mN m
+    per_mille = rated / 1000.0
 
     # ---- scene 1: normal run ----
     n = os.path.join(out, "normal")
@@ -109,9 +113,13 @@ def main():
     expect(rc(os.path.join(n, "emulator.rc")) == 0, "normal: emulator exits 0 on SIGTERM")
     expect(ctl["cycles"] >= 500 and ctl["cycles"] == ctl["cycles_requested"],
            f"normal: every cycle completed ({ctl['cycles']} of {ctl['cycles_requested']})")
+    print(f"      start-up: NMT reset communication to both drives in Operation enabled "
+          f"{ctl['startup_s']:.3f} s ({ctl['startup_cycles']} cycles after NMT start); "
+          f"clean stop {ctl['stop_s']:.3f} s")
+    expect(ctl["stopped_clean"] and all(x["drive_state"] == "Ready to switch on" for x in ctl["nodes"]),
+           "normal: the clean stop leaves both drives switched on but disabled (Ready to switch on)")
     # Not zero: under software emulation on a busy host a VM stall longer than the 30 ms
-    # feedback timeout happens (measured 0 to 2 in 751 cycles, on either kernel, with or without
-    # load in the VM). Such a cycle is left out of the comparisons with the bus below.
+    # feedback timeout happens. Such a cycle is left out of the comparisons with the bus below.
     expect(ctl["feedback_missing"] <= 0.01 * ctl["cycles"],
            f"normal: feedback missing in at most 1 % of cycles ({ctl['feedback_missing']})")
     expect(ctl["realtime"]["sched_fifo"] and ctl["realtime"]["memory_locked"],
@@ -133,29 +141,52 @@ def main():
     span = max(speeds) - min(speeds)
     print(f"      speed: real-time vs offline, max |diff| {speed_err:.4g} rad/s over {len(pairs)} "
           f"cycles (offline speed range {span:.4g} rad/s); {ctl['overruns']} overruns")
-    # Measured 0.055 rad/s over a 38 rad/s range in software emulation when it ran smoothly, and
-    # 0.88 rad/s when the VM stalled 130 ms once: timing jitter is the only difference.
     expect(speed_err < 0.03 * span + 0.1,
            "normal: speed trajectory agrees with the offline bench (max diff < 3 % of range + 0.1)")
 
-    # The bus as candump recorded it, decoded with the DBC, against the telemetry.
+    # The bus as candump recorded it: every frame explained by the DBC and the EDS (SDO by
+    # CiA 301 with the EDS's objects), and the PDOs against the telemetry.
     frames = candump(os.path.join(n, "candump.log"))
-    commands = [decode(dbc, fid, d) for _, fid, d in frames if fid == 0x201]
-    commands = [c[1] for c in commands if c]
-    expect(len(commands) >= len(rows), f"normal: candump saw {len(commands)} commands")
-    mismatch = 0
-    for i, r in enumerate(rows):
-        c = commands[i]
-        if (abs(c["drive_torque"] - float(r["drive_torque_nm"])) > 0.6e-4 or
-                abs(c["generator_torque"] - float(r["generator_torque_nm"])) > 0.6e-4):
-            mismatch += 1
-    expect(mismatch == 0, f"normal: DBC-decoded commands equal the telemetry ({mismatch} differ)")
-    feedback = [decode(dbc, fid, d) for _, fid, d in frames if fid == 0x181]
-    feedback = [f[1] for f in feedback if f]
+    session = canopen_dbc.decode_session(canopen_dbc.read_candump(os.path.join(n, "candump.log")),
+                                         DBC, eds)
+    expect(not session.unexplained, f"normal: every frame of the session decodes with the DBC and "
+           f"the EDS ({len(frames)} frames, {len(session.unexplained)} unexplained: "
+           f"{session.unexplained[:3]})")
+    failed = [str(t) for t in session.sdo if t.result != "ok"]
+    expect(not failed and len(session.sdo) >= 10,
+           f"normal: the start-up's SDO transfers ({len(session.sdo)}) all succeed {failed[:3]}")
+    k0 = ctl["startup_cycles"]
+    for node, prefix in ((1, "drive"), (2, "generator")):
+        cmds = frames_of(frames, 0x200 + node)
+        col = "drive_torque_nm" if node == 1 else "generator_torque_nm"
+        expect(len(cmds) >= k0 + len(rows), f"normal: candump saw {len(cmds)} RPDO1 of node {node}")
+        bad = sum(1 for i, r in enumerate(rows)
+                  if abs(cmds[k0 + i][prefix + "_target_torque"] * per_mille - float(r[col])) > 0.05 + 1e-9
+                  or cmds[k0 + i][prefix + "_controlword"] != 0x000F)
+        expect(bad == 0, f"normal: node {node}'s RPDO1 (0x000F, target in per thousand) equals the "
+               f"telemetry's {col} within the quantisation ({bad} differ)")
+        before = [c[prefix + "_target_torque"] for c in cmds[:k0]]
+        expect(all(v == 0 for v in before),
+               f"normal: node {node} got no torque before Operation enabled ({len(before)} cycles)")
+    fb = frames_of(frames, 0x181)
     # A cycle whose feedback came too late holds the last speed instead.
-    fb_mismatch = sum(1 for i, r in enumerate(rows) if r["feedback_ok"] == "1"
-                      and abs(feedback[i]["speed"] - float(r["speed_radps"])) > 1e-6)
-    expect(fb_mismatch == 0, f"normal: DBC-decoded feedback speeds equal the telemetry ({fb_mismatch} differ)")
+    fb_bad = sum(1 for i, r in enumerate(rows) if r["feedback_ok"] == "1"
+                 and abs(fb[k0 + i]["drive_velocity_actual"] * RPM - float(r["speed_radps"])) > 1e-9)
+    expect(fb_bad == 0, f"normal: node 1's TPDO1 velocity equals the telemetry speed ({fb_bad} differ)")
+
+    # The cycle's bus load, counted from candump over the ready cycles.
+    syncs = [t for t, f, _ in frames if f == 0x080]
+    t_begin, t_end = syncs[k0], syncs[k0 + len(rows) - 1]
+    window = [(f, len(d)) for t, f, d in frames if t_begin <= t < t_end]
+    cycles = len([1 for f, _ in window if f == 0x080])
+    nominal = sum(frame_bits(dlc, False) for _, dlc in window) / cycles
+    worst = sum(frame_bits(dlc, True) for _, dlc in window) / cycles
+    per_cycle = len(window) / cycles
+    print(f"      bus load: {per_cycle:.2f} frames per cycle, {nominal:.0f} bits (worst-case "
+          f"stuffing {worst:.0f}); utilisation at 500 kbit/s {100 * nominal / (period * 500e3):.2f} % "
+          f"({100 * worst / (period * 500e3):.2f} %), at 1 Mbit/s {100 * nominal / (period * 1e6):.2f} % "
+          f"({100 * worst / (period * 1e6):.2f} %)")
+    expect(4.9 < per_cycle < 5.9, "normal: SYNC, 2 TPDO1, 2 RPDO1 a cycle and the heartbeats")
 
     # Wake-up latency beside cyclictest's, same priority and period, same run.
     ct = cyclictest_latencies(os.path.join(n, "cyclictest.txt"))
@@ -167,15 +198,15 @@ def main():
     expect(len(ct) >= 500, "normal: cyclictest ran alongside")
 
     # The controller's own bus log (candump format, written off the RT thread) holds the same
-    # frames, and canplayer replays it.
-    # Compared identifier by identifier: a late feedback frame is logged when the controller reads
-    # it, after its next SYNC, but candump saw it before.
+    # frames, and canplayer replays it. Compared identifier by identifier: a late TPDO is logged
+    # when the controller reads it, candump saw it before.
     own_frames = candump(os.path.join(n, "bus.log"))
+    ids = (0x80, 0x181, 0x182, 0x201, 0x202)
     same = all([d for _, f, d in own_frames if f == fid] ==
                [d for _, f, d in frames if f == fid][:sum(1 for _, f, _ in own_frames if f == fid)]
-               for fid in (0x80, 0x201, 0x181))
-    own = [fid for _, fid, _ in own_frames if fid in (0x80, 0x201, 0x181)]
-    expect(same and len(own) >= 3 * len(rows),
+               for fid in ids)
+    own = [fid for _, fid, _ in own_frames if fid in ids]
+    expect(same and len(own) >= 5 * len(rows),
            f"normal: the controller's bus log matches candump ({len(own)} frames)")
     expect(rc(os.path.join(n, "replay.rc")) == 0 and len(candump(os.path.join(n, "replay.log"))) == 50,
            "normal: canplayer replays the bus log")
@@ -189,28 +220,30 @@ def main():
            and not be["realtime"]["sched_fifo"] and be["realtime"]["warning"],
            "no rights: --best-effort runs and says so in the summary")
 
-    # ---- scene 2: emulator killed ----
+    # ---- scene 2: emulator killed: the drives' heartbeats stop ----
     c2 = load(os.path.join(out, "kill_emulator", "controller.json"))
     expect(rc(os.path.join(out, "kill_emulator", "controller.rc")) == 3,
            "kill emulator: controller trips with exit status 3")
-    expect(c2["stopped_by"] == "feedback_missing", f"kill emulator: stopped by {c2['stopped_by']}")
-    # Latched on the 25th missing feedback (26 if the kill fell mid-cycle), whose command is the
-    # first of the 0.2 s ramp's five; four more cycles, without feedback too.
-    expect(c2["fault"] and c2["fault"]["cause"] == "feedback_missing"
-           and 29 <= c2["feedback_missing"] <= 30,
-           f"kill emulator: latched within 25 cycles, then ramped ({c2['feedback_missing']} missing, "
-           f"fault {c2['fault']})")
+    expect(c2["stopped_by"] == "heartbeat_lost" and c2["fault"]["cause"] == "heartbeat_lost",
+           f"kill emulator: the heartbeat loss trips it (stopped by {c2['stopped_by']}, "
+           f"{c2['feedback_missing']} feedback missing)")
+    # The consumer time is 300 ms: latched after 7 or 8 cycles without a TPDO, then the five
+    # cycles of the 0.2 s ramp.
+    expect(c2["feedback_missing"] <= 8 + 5 + 2,
+           f"kill emulator: latched within the heartbeat consumer time ({c2['feedback_missing']} missing)")
     f2 = candump(os.path.join(out, "kill_emulator", "candump.log"))
-    last = [decode(dbc, fid, d) for _, fid, d in f2 if fid == 0x201][-1][1]
-    expect(last["drive_torque"] == 0 and last["generator_torque"] == 0 and last["control_enable"] == 0,
-           "kill emulator: the last command is zero torque, drive disabled")
+    last = frames_of(f2, 0x201)[-1]
+    expect(last["drive_target_torque"] == 0, "kill emulator: the last RPDO1 targets zero torque")
 
-    # ---- scene 3: controller killed ----
+    # ---- scene 3: controller killed: the drives fault on their own ----
     e3 = load(os.path.join(out, "kill_controller", "emulator.json"))
     expect(rc(os.path.join(out, "kill_controller", "emulator.rc")) == 0, "kill controller: emulator exits 0")
-    expect(e3["watchdog_trips"] >= 1, f"kill controller: watchdog tripped ({e3['watchdog_trips']})")
-    expect(e3["applied_torque_at_exit_nm"] == 0.0 and e3["faulted_at_exit"],
-           "kill controller: torque ramped to zero, fault latched")
+    codes = sorted({x["error_code"] for x in e3["nodes"]})
+    expect(all(c in (0x8250, 0x8130) for c in codes) and e3["faulted_at_exit"],
+           f"kill controller: both drives in Fault by the RPDO watchdog (0x8250) or the heartbeat "
+           f"consumer (0x8130): 0x603F = {[hex(c) for c in codes]}")
+    expect(all(x["drive_state"] == "Fault" for x in e3["nodes"]) and e3["applied_torque_at_exit_nm"] == 0.0,
+           "kill controller: torque ramped to zero, the drives latched in Fault")
 
     # ---- scene 3b: SIGTERM to the controller ----
     t = os.path.join(out, "term_controller")
@@ -220,14 +253,20 @@ def main():
            f"SIGTERM: controller exits 0, stopped by {c3['stopped_by']}")
     expect(cycles_logged == c3["cycles"] and c3["cycles"] > 50,
            f"SIGTERM: telemetry flushed ({cycles_logged} rows for {c3['cycles']} cycles)")
-    last3 = [decode(dbc, fid, d) for _, fid, d in candump(os.path.join(t, "candump.log")) if fid == 0x201][-1][1]
-    expect(last3["drive_torque"] == 0 and last3["control_enable"] == 0,
-           "SIGTERM: the last command is zero torque, drive disabled")
+    f3 = candump(os.path.join(t, "candump.log"))
+    r3 = frames_of(f3, 0x201)
+    cws = [c["drive_controlword"] for c in r3]
+    expect(r3[-1]["drive_target_torque"] == 0 and cws[-1] == 0x0006 and 0x0007 in cws[-6:],
+           f"SIGTERM: torque 0, then disable operation (0x0007) and shutdown (0x0006): "
+           f"last controlwords {[hex(c) for c in cws[-4:]]}")
+    nmt = [d for _, f, d in f3 if f == 0x000]
+    expect(nmt and nmt[-1][0] == 0x80, "SIGTERM: NMT enter pre-operational at the end")
 
     # ---- scene 4: link down ----
     c4 = load(os.path.join(out, "link", "controller.json"))
     e4 = load(os.path.join(out, "link", "emulator.json"))
-    expect(rc(os.path.join(out, "link", "controller.rc")) == 3 and c4["stopped_by"] == "feedback_missing",
+    expect(rc(os.path.join(out, "link", "controller.rc")) == 3
+           and c4["stopped_by"] in ("heartbeat_lost", "feedback_missing"),
            f"link down: controller trips on the long outage (stopped by {c4['stopped_by']}, "
            f"{c4['feedback_missing']} feedback missing)")
     t4 = list(csv.DictReader(open(os.path.join(out, "link", "telemetry.csv"))))
@@ -236,11 +275,9 @@ def main():
            "link down: the short outage is ridden through, feedback back afterwards")
     expect(open(os.path.join(out, "link", "short_state")).read().strip() == "down",
            "link down: the short outage took vcan0 down")
-    expect(c4["drive_faulted_cycles"] == 0 or c4["stopped_by"] == "feedback_missing",
-           "link down: the drive did not fault on the short outage")
     expect(c4["bus"]["down_events"] + c4["send_failures"] > 0, "link down: controller reported it")
-    expect(e4["watchdog_trips"] >= 1 and rc(os.path.join(out, "link", "emulator.rc")) == 0,
-           "link down: emulator held a safe state (watchdog) and exited cleanly")
+    expect(e4["faulted_at_exit"] and rc(os.path.join(out, "link", "emulator.rc")) == 0,
+           "link down: the drives faulted on the long outage (a safe state) and the emulator exited cleanly")
 
     if failures:
         print(f"{len(failures)} expectation(s) failed")

@@ -35,4 +35,4 @@ fi
 "$build/src/wtsim" simulate "$root/config/scenarios/table1.yaml" \
   --out "$out/offline" >/dev/null
 /usr/bin/python3 "$root/tests/e2e/check_pair.py" "$out" "$out/offline/telemetry.csv" \
-  "$root/config/can/wtsim.dbc"
+  "$root/config/can/wtsim.dbc" "$root/config/can/wtsim-drive.eds"

@@ -255,12 +255,19 @@ TEST_F(CampaignTest, FaultCampaignBehavesAsItDocuments) {
   // Random losses: held cycles near the fraction of 1501 cycles (binomial, 4 sigma).
   EXPECT_NEAR(m["feedback-loss-10pct"]["counters"]["feedback_held"].get<double>(), 150.1,
               4 * std::sqrt(1501 * 0.1 * 0.9));
-  // Corrupted frames are rejected (codec or counter), never acted on, and cost held cycles.
-  const auto& cf = m["corrupted-frames"]["counters"];
-  EXPECT_GT(cf["frames_corrupted"].get<int>(), 100);
-  EXPECT_GT(cf["frames_rejected"].get<int>(), 0);
-  EXPECT_GT(cf["feedback_stale"].get<int>(), 0);
-  EXPECT_LE(cf["feedback_held"].get<int>(), cf["frames_corrupted"].get<int>());
+  // Corrupted frames are rejected (the master: a TPDO of the wrong length, an identifier none
+  // of its nodes use), never acted on, and cost held cycles (a TPDO corrupted or destroyed).
+  for (const char* id : {"corrupted-frames", "corrupted-frames-10pct"}) {
+    const auto& cf = m[id]["counters"];
+    EXPECT_GT(cf["frames_corrupted"].get<int>(), 0) << id;
+    EXPECT_GT(cf["frames_rejected"].get<int>(), 0) << id;
+    EXPECT_LE(cf["frames_rejected"].get<int>(), cf["frames_corrupted"].get<int>()) << id;
+    EXPECT_GT(cf["feedback_held"].get<int>(), 0) << id;
+    EXPECT_LE(cf["feedback_held"].get<int>(), cf["frames_corrupted"].get<int>()) << id;
+  }
+  // 10 %: about a tenth of the drives' frames (three per cycle and the heartbeats) up to the
+  // trip; the run lasted long enough for a few hundred.
+  EXPECT_GT(m["corrupted-frames-10pct"]["counters"]["frames_corrupted"].get<int>(), 200);
   // The unstable loop rides its limits before it trips.
   EXPECT_GE(m["unstable-loop"]["counters"]["limited_cycles"].get<int>(), 25);
   // Mismatch does not cost stability, and the deviation stays within a few times the matched

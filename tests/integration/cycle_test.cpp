@@ -1,11 +1,15 @@
-// The controller's cycle and the emulator, driven through the in-process bus the way the
-// real-time programs drive them: no allocation, and the offline bench's trajectory exactly.
+// The controller's cycle and the emulated drives, driven through the in-process frame bus the way
+// wtsim-controller and wtsim-emulator drive them (bench::ControllerNode: begin_cycle, receive,
+// finish_cycle; bench::EmulatorNode: pump, poll): no allocation in the cycle, and the offline
+// bench's trajectory exactly.
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "../support/alloc_counter.hpp"
-#include "wtsim/can/controller_node.hpp"
-#include "wtsim/can/emulator_node.hpp"
+#include "wtsim/bench/controller_node.hpp"
+#include "wtsim/bench/emulator_node.hpp"
 #include "wtsim/can/in_process_bus.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/sim/offline_bench.hpp"
@@ -14,6 +18,7 @@ namespace wtsim {
 namespace {
 
 const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+constexpr std::int64_t kMs = 1'000'000;
 
 struct Pair {
   explicit Pair(const config::Scenario& s)
@@ -23,20 +28,52 @@ struct Pair {
         op(sim::initial_operating_point(s)),
         core(s.controller, &turbine, &wind),
         emu(sim::emulator_config(s, op)),
-        codec(s.can),
-        ctl_link(bus.controller(), codec),
-        drv_link(bus.drive(), codec),
-        node(core, ctl_link),
-        drive(emu, drv_link) {
+        master(bench::master_config(s.can)),
+        node(core, master, bus.controller(), s.can.generator_mode),
+        drive(
+            bench::emulated_device_config(s.can.drive, s.can.master_node, s.can.drive_consumer_ms)),
+        generator(bench::emulated_generator_config(s.can)),
+        emulator(emu, drive, &generator, bus.drive(), std::numeric_limits<std::int64_t>::max()),
+        period_ns(std::llround(s.controller.design.period_s * 1e9)) {
     core.reset(0.0, op.speed_radps);
+    // The programs' start-up: the emulator powers on, the controller starts the master and pumps
+    // its SDO exchanges, then cycles until the drives are in Operation enabled.
+    emulator.power_on(now);
+    can::Frame f;
+    std::int64_t rx = 0;
+    while (bus.controller().receive(f, 0, rx) == can::RecvStatus::kMessage) {
+    }
+    node.start(now);
+    while (master.phase() < canopen::MasterPhase::kEnabling && !master.failed()) {
+      now += kMs;
+      emulator.pump(now, [this] { return now; });
+      node.pump(now, [this] { return now; });
+    }
+    while (!master.ready() && !master.failed()) {
+      now += period_ns;
+      auto clock = [this] { return now; };
+      node.begin_cycle(now);
+      emulator.pump(now, clock);
+      node.receive(now, clock);
+      node.finish_startup_cycle(now);
+      emulator.pump(now, clock);
+    }
+    now += period_ns;
+    epoch = now;
+    emulator.set_epoch(epoch);
   }
-  // One cycle, as wtsim-controller and wtsim-emulator take it, at time t.
+  // One cycle, as wtsim-controller and wtsim-emulator take it.
   void cycle(double t, control::ControlRecord& rec) {
-    emu.advance_to(t);
-    node.begin_cycle(t);
-    drive.pump(0, [t] { return t; });
-    node.complete_cycle(t, 0, rec);
-    drive.pump(0, [t] { return t; });
+    auto clock = [this] { return now; };
+    node.begin_cycle(now);
+    emulator.pump(now, clock);
+    node.receive(now, clock);
+    node.finish_cycle(t, rec, now);
+    emulator.pump(now, clock);
+  }
+  void cycle_k(std::size_t k, control::ControlRecord& rec) {
+    now = epoch + static_cast<std::int64_t>(k) * period_ns;
+    cycle(static_cast<double>(k) * scenario.controller.design.period_s, rec);
   }
   config::Scenario scenario;
   model::Turbine turbine;
@@ -45,20 +82,25 @@ struct Pair {
   control::ControllerCore core;
   emulator::EmulatorCore emu;
   can::InProcessFrameBus bus;
-  can::Codec codec;
-  can::FrameLink ctl_link, drv_link;
-  can::ControllerNode node;
-  can::EmulatorNode drive;
+  canopen::Master master;
+  bench::ControllerNode node;
+  canopen::DriveDevice drive, generator;
+  bench::EmulatorNode emulator;
+  std::int64_t period_ns;
+  std::int64_t now = 0;
+  std::int64_t epoch = 0;
 };
 
 TEST(ControllerCycle, AllocatesNothing) {
   Pair p(config::load_scenario(kTable1, {"duration_s=60"}));
+  ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
   control::ControlRecord rec;
-  p.cycle(0.0, rec);  // warm
+  p.cycle_k(0, rec);  // warm
   test::AllocationGuard guard;
-  for (int k = 1; k < 1500; ++k) p.cycle(k * 0.04, rec);
+  for (std::size_t k = 1; k < 1500; ++k) p.cycle_k(k, rec);
   EXPECT_EQ(guard.count(), 0u);
   EXPECT_EQ(p.node.stats().feedback_missing, 0u);
+  EXPECT_EQ(p.node.stats().cycles, 1500u);
   EXPECT_GT(rec.speed_radps, 10.0);
 }
 
@@ -70,7 +112,7 @@ TEST(ControllerCycle, ReproducesTheOfflineBenchExactly) {
     Pair p(s);
     control::ControlRecord rec;
     for (std::size_t k = 0; k < offline.telemetry.records.size(); ++k) {
-      p.cycle(static_cast<double>(k) * s.controller.design.period_s, rec);
+      p.cycle_k(k, rec);
       const auto& o = offline.telemetry.records[k];
       ASSERT_EQ(rec.speed_radps, o.speed_radps) << strategy << " cycle " << k;
       ASSERT_EQ(rec.command_nm, o.command_nm) << strategy << " cycle " << k;

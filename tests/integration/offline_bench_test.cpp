@@ -100,10 +100,10 @@ TEST(OfflineBench, ConventionalDivergesAtM25AndStopsEarly) {
 }
 
 TEST(OfflineBench, StartsInSteadyStateAtTheMpptPoint) {
-  // Ideal bus: exact; through the codec: within its quantization (1e-6 rad/s speed, 1e-4 N m
-  // torque) times the loop's gains.
+  // Ideal bus: exact; CANopen: within its quantisation (0.001 min^-1 = 1.05e-4 rad/s speed, 1 per
+  // thousand of 100 N m = 0.1 N m torque) times the loop's gains.
   for (const auto& [bus, speed_tol, torque_tol] :
-       {std::tuple{"ideal", 1e-9, 1e-9}, std::tuple{"can", 1e-5, 1e-3}}) {
+       {std::tuple{"ideal", 1e-9, 1e-9}, std::tuple{"canopen", 2e-4, 0.1}}) {
     const RunResult r = run_offline(
         config::load_scenario(kTable1, {"wind.type=constant", "wind.mean_mps=8", "duration_s=20",
                                         std::string("bench.bus=") + bus}));
@@ -119,7 +119,8 @@ TEST(OfflineBench, StartsInSteadyStateAtTheMpptPoint) {
 // primed with a = Delta T/J_t, the drive holding u = Delta T/M): the suppressor then follows the
 // delay-aligned turbine from t = 0, as it does from a balanced start.
 TEST(OfflineBench, OffBalanceStartFollowsTheAlignedTurbineAsABalancedOne) {
-  const std::vector<std::string> base{"duration_s=60", "compensation.strategy=suppressor"};
+  const std::vector<std::string> base{"duration_s=60", "compensation.strategy=suppressor",
+                                      "bench.bus=ideal"};
   const config::Scenario balanced_s = config::load_scenario(kTable1, base);
   const double mppt = initial_operating_point(balanced_s).speed_radps;
   auto off = base;

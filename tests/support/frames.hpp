@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "wtsim/can/codec.hpp"
+#include "wtsim/can/frame.hpp"
 
 namespace wtsim::test {
 

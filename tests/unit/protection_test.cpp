@@ -46,7 +46,7 @@ double sine(double a, double f, int k) {
 }
 
 model::FeedbackMsg feedback(double speed, double applied = 0.0, std::uint8_t status = 0) {
-  return {speed, applied, status, 0};
+  return {speed, applied, 0.0, status};
 }
 
 struct Runner {
@@ -267,7 +267,7 @@ TEST(Protection, DriveFaultLatchesAtOnce) {
   Runner r(linear(10.0, 1.0));
   r.cycle(0, feedback(1.0, 0.0, model::kStatusEnabled));
   EXPECT_FALSE(r.core.faulted());
-  r.cycle(1, feedback(1.0, 0.0, model::kStatusFault | model::kStatusWatchdog));
+  r.cycle(1, feedback(1.0, 0.0, model::kStatusFault));
   EXPECT_EQ(r.core.fault(), FaultCause::kDriveFault);
 }
 

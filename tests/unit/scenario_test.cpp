@@ -37,6 +37,7 @@ bench:
   period_s: 0.04
   inertia_kgm2: 0.72
   delay: {k0: 4, lambda: 0.5}
+  bus: ideal
 compensation:
   strategy: suppressor
   multiple: 10
@@ -132,10 +133,55 @@ TEST(Scenario, ProtectionPlantAndFaultKeys) {
               HasSubstr("key 'plant.delay.lambda': found '1', expected a number in [0, 1)"));
   EXPECT_THAT(error_of(kTable1, {"plant.typo=1"}), HasSubstr("unknown key 'plant.typo'"));
   EXPECT_THAT(error_of(kTable1, {"emulator.faults.corrupt_frame_fraction=0.1", "bench.bus=ideal"}),
-              HasSubstr("use bench.bus: can"));
+              HasSubstr("use bench.bus: canopen"));
   EXPECT_THAT(
       error_of(kTable1, {"emulator.faults.burst_cycles=30", "emulator.faults.burst_every_s=1"}),
       HasSubstr("longer than burst_cycles periods"));
+}
+
+// The CANopen bus: the drive files the scenario names, their node ids overridable, the generator
+// modes, and what cannot be a CANopen bench refused with the key.
+TEST(Scenario, CanopenBusFromTheDriveFiles) {
+  const Scenario s = load_scenario(kTable1);
+  EXPECT_TRUE(s.canopen_bus);
+  EXPECT_EQ(s.can.drive.plan.node_id, 1);
+  EXPECT_EQ(s.can.drive.name, "wtsim emulated drive");
+  ASSERT_TRUE(s.can.generator.has_value());
+  EXPECT_EQ(s.can.generator->plan.node_id, 2);
+  EXPECT_EQ(s.can.generator_mode, bench::GeneratorMode::kCommanded);
+  EXPECT_EQ(s.can.master_node, 16);
+  EXPECT_DOUBLE_EQ(s.can.drive.plan.units.rated_torque_nm, 100.0);
+  const canopen::MasterConfig mc = bench::master_config(s.can);
+  ASSERT_EQ(mc.nodes.size(), 2u);
+  EXPECT_TRUE(mc.nodes[1].commanded);
+
+  const Scenario m = load_scenario(
+      kTable1, {"can.generator_mode=measured", "can.drive_node=5", "can.generator_node=6"});
+  EXPECT_TRUE(m.controller.generator_measured);
+  EXPECT_EQ(m.can.drive.plan.node_id, 5);
+  EXPECT_EQ(m.can.generator->plan.node_id, 6);
+  EXPECT_FALSE(bench::master_config(m.can).nodes[1].commanded);
+  const Scenario n = load_scenario(kTable1, {"can.generator_mode=none"});
+  EXPECT_FALSE(n.can.generator.has_value());
+  EXPECT_EQ(bench::master_config(n.can).nodes.size(), 1u);
+
+  EXPECT_THAT(error_of(kTable1, {"can.generator_mode=sometimes"}),
+              HasSubstr("key 'can.generator_mode': found 'sometimes', expected one of commanded, "
+                        "measured, none"));
+  EXPECT_THAT(error_of(kTable1, {"can.generator_node=1"}), HasSubstr("key 'can.drive_node'"));
+  EXPECT_THAT(error_of(kTable1, {"can.generator_node=1"}), HasSubstr("given twice"));
+  EXPECT_THAT(error_of(kTable1, {"can.drive_file=nowhere.yaml"}), HasSubstr("nowhere.yaml"));
+  EXPECT_THAT(error_of(kTable1, {"can.drive_consumer_ms=50"}),
+              HasSubstr("key 'can.drive_consumer_ms': found '50'"));
+  EXPECT_THAT(error_of(kTable1, {"bench.delay.k0=0", "plant.delay.k0=0"}),
+              HasSubstr("at least one cycle"));
+  // The ideal bus needs no drive file.
+  TempDir dir;
+  EXPECT_NO_THROW(load_scenario(dir.write("i.yaml", kMinimal)));
+  EXPECT_THAT(error_of(dir.write(
+                  "c.yaml", std::string(kMinimal).replace(std::string(kMinimal).find("bus: ideal"),
+                                                          10, "bus: canopen"))),
+              HasSubstr("key 'can': found nothing, expected a drive file"));
 }
 
 TEST(Scenario, ErrorsNameFileLineColumnAndKey) {
@@ -148,7 +194,7 @@ TEST(Scenario, ErrorsNameFileLineColumnAndKey) {
   EXPECT_THAT(e1, HasSubstr("expected a number > 0"));
 
   const auto unknown = dir.write("b.yaml", text + "bnech: {}\n");
-  EXPECT_THAT(error_of(unknown), HasSubstr("b.yaml:13:1: unknown key 'bnech'"));
+  EXPECT_THAT(error_of(unknown), HasSubstr("b.yaml:14:1: unknown key 'bnech'"));
   const auto nested = dir.write(
       "c.yaml", std::string(text).replace(text.find("bench:\n"), 7, "bench:\n  peroid_s: 1\n"));
   EXPECT_THAT(error_of(nested), HasSubstr("unknown key 'bench.peroid_s'"));
@@ -186,7 +232,7 @@ TEST(Scenario, MissingListKeysAreConfigErrors) {
                            "{law: profile, pvofile: [[0, 10]]}}\n";
   const std::string e = error_of(dir.write("p.yaml", text));
   EXPECT_THAT(e, HasSubstr("key 'turbine.generator.profile': found nothing"));
-  EXPECT_THAT(e, HasSubstr("p.yaml:13:"));
+  EXPECT_THAT(e, HasSubstr("p.yaml:14:"));
 }
 
 TEST(Scenario, OverrideErrorsNameTheSetFlag) {

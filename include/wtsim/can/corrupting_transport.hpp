@@ -2,11 +2,12 @@
 // Fault injection on the bus: a Transport that corrupts a seeded fraction of the frames it sends,
 // the way a misconfigured or failing node does. A corrupted frame is sent in place of the good
 // one, in one of three forms, chosen at random:
-//   - truncated: its data length one byte short;
+//   - truncated: its data length one byte short (a misconfigured PDO);
 //   - foreign: the same bytes under an identifier nobody in this conversation uses (0x7FE);
-//   - repeated: the previous frame sent again (a stale counter).
-// The receiver must reject every one (the codec: length or identifier; the node: the counter)
-// and count it, never act on it. Real-time safe.
+//   - destroyed: a bit error that the CRC catches: the frame never arrives (not sent).
+// The receiver must reject every one it gets (the CANopen master: a PDO of the wrong length, an
+// identifier none of its nodes use) and count it, never act on it. Injection can be held off
+// (set_active(false)) while a start-up's SDO transfers run. Real-time safe.
 
 #include <cstdint>
 #include <random>
@@ -26,7 +27,7 @@ class CorruptingTransport final : public Transport {
 
   SendStatus send(const Frame& f) noexcept override {
     Frame out = f;
-    if (fraction_ > 0.0 && model::uniform01(rng_) < fraction_) {
+    if (active_ && fraction_ > 0.0 && model::uniform01(rng_) < fraction_) {
       ++corrupted_;
       switch (rng_() % 3) {
         case 0:
@@ -36,15 +37,9 @@ class CorruptingTransport final : public Transport {
           out.id = kForeignId;
           break;
         default:
-          if (have_previous_)
-            out = previous_;
-          else
-            out.len = f.len > 0 ? static_cast<std::uint8_t>(f.len - 1) : 1;
-          break;
+          return SendStatus::kOk;  // destroyed on the wire: the sender saw it go
       }
     }
-    previous_ = f;
-    have_previous_ = true;
     return inner_.send(out);
   }
   RecvStatus receive(Frame& f, std::int64_t deadline_ns,
@@ -53,13 +48,13 @@ class CorruptingTransport final : public Transport {
   }
   BusStats& stats() noexcept override { return inner_.stats(); }
   std::uint64_t corrupted() const noexcept { return corrupted_; }
+  void set_active(bool on) noexcept { active_ = on; }
 
  private:
   Transport& inner_;
   double fraction_;
   std::mt19937_64 rng_;
-  Frame previous_;
-  bool have_previous_ = false;
+  bool active_ = true;
   std::uint64_t corrupted_ = 0;
 };
 

@@ -4,8 +4,6 @@
 // is at once receivable by the other. receive() never waits (virtual time does not pass while
 // waiting): it returns kTimeout when nothing is queued. Real-time safe.
 //
-//   InProcessBus<Frame>   endpoints are Transports (with the codec on top: FrameLink)
-//   InProcessBus<Message> endpoints are Links (ideal: no quantization)
 
 #include <array>
 #include <cstddef>
@@ -77,18 +75,6 @@ class InProcessFrameEndpoint final : public Transport {
   InProcessSide<Frame> side_;
 };
 
-class InProcessMessageEndpoint final : public Link {
- public:
-  InProcessMessageEndpoint(BoundedQueue<Message>& in, BoundedQueue<Message>& out)
-      : side_(in, out) {}
-  SendStatus send(const Message& m) noexcept override { return side_.push(m); }
-  RecvStatus receive(Message& m, std::int64_t) noexcept override { return side_.take(m); }
-  BusStats& stats() noexcept override { return side_.stats_; }
-
- private:
-  InProcessSide<Message> side_;
-};
-
 template <typename T, typename EndpointT>
 class InProcessBusOf {
  public:
@@ -102,6 +88,5 @@ class InProcessBusOf {
 };
 
 using InProcessFrameBus = InProcessBusOf<Frame, InProcessFrameEndpoint>;
-using InProcessMessageBus = InProcessBusOf<Message, InProcessMessageEndpoint>;
 
 }  // namespace wtsim::can

@@ -146,7 +146,7 @@
 #include <cstdint>
 #include <string>
 
-#include "wtsim/can/codec.hpp"
+#include "wtsim/can/frame.hpp"
 #include "wtsim/canopen/drive402.hpp"
 #include "wtsim/canopen/eds.hpp"
 #include "wtsim/canopen/heartbeat.hpp"

@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <optional>
 
-#include "wtsim/can/codec.hpp"
+#include "wtsim/can/frame.hpp"
 #include "wtsim/canopen/frame_error.hpp"
 
 namespace wtsim::canopen {

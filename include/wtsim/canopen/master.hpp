@@ -115,7 +115,7 @@
 #include <string>
 #include <vector>
 
-#include "wtsim/can/codec.hpp"
+#include "wtsim/can/frame.hpp"
 #include "wtsim/canopen/drive402.hpp"
 #include "wtsim/canopen/emcy.hpp"
 #include "wtsim/canopen/heartbeat.hpp"

@@ -48,7 +48,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "wtsim/can/codec.hpp"
+#include "wtsim/can/frame.hpp"
 #include "wtsim/canopen/object_dictionary.hpp"
 
 namespace wtsim::canopen {

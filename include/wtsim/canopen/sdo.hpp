@@ -32,7 +32,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "wtsim/can/codec.hpp"
+#include "wtsim/can/frame.hpp"
 #include "wtsim/canopen/object_dictionary.hpp"
 
 namespace wtsim::canopen {

@@ -3,7 +3,8 @@
 //
 //   feedback (omega_k) -> wind v(t_k) -> Delta T = T_a/(n_g n_s) - T_g/n_s
 //                      -> u_k = strategy(Delta T, omega_k)
-//   command: generator torque T_g/n_s, drive torque u_k + T_g/n_s (so drive - generator = u_k)
+//   command: generator torque T_g/n_s, drive torque u_k + T_g/n_s (so drive - generator = u_k);
+//            T_g the generator law's, or the generator's own (measured) when it has a controller
 //            through the protective logic (protection.hpp): limits, trips, the fault ramp
 //
 // With the linear test input (torque_sine) Delta T = offset + A sin(2 pi f t) and no turbine.
@@ -27,6 +28,10 @@ struct ControllerConfig {
   double sine_amplitude_nm = 1.0;
   double sine_offset_nm = 0.0;
   ProtectionConfig protection;
+  // The generator's own controller (the equipment under test) sets its torque: Delta T uses the
+  // torque it reports (FeedbackMsg::generator_torque_nm) instead of the generator law's, and the
+  // command's generator torque is only what the law would have asked (not sent).
+  bool generator_measured = false;
 };
 
 // Record flags.

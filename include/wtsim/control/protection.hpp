@@ -48,6 +48,8 @@ enum class FaultCause : std::uint8_t {
   kTorqueSaturated,
   kOverruns,       // raised by the real-time harness
   kStopRequested,  // an operator's stop (SIGINT/SIGTERM), raised by the real-time harness
+  kHeartbeatLost,  // a drive's CANopen heartbeat lost (raised by the bus node)
+  kDriveLost,      // a drive reset, left NMT operational or Operation enabled (the bus node)
 };
 
 // Every cause a fault can latch with (not kNone).
@@ -55,10 +57,11 @@ inline constexpr FaultCause kAllFaultCauses[] = {
     FaultCause::kFeedbackMissing, FaultCause::kDriveFault,      FaultCause::kCommandRefused,
     FaultCause::kOverspeed,       FaultCause::kUnderspeed,      FaultCause::kSensorFrozen,
     FaultCause::kNonFinite,       FaultCause::kTorqueSaturated, FaultCause::kOverruns,
-    FaultCause::kStopRequested};
+    FaultCause::kStopRequested,   FaultCause::kHeartbeatLost,   FaultCause::kDriveLost};
 
 // "none", "feedback_missing", "drive_fault", "command_refused", "overspeed", "underspeed",
-// "sensor_frozen", "non_finite", "torque_saturated", "overruns", "stop_requested".
+// "sensor_frozen", "non_finite", "torque_saturated", "overruns", "stop_requested",
+// "heartbeat_lost", "drive_lost".
 std::string_view to_string(FaultCause c);
 // The inverse of to_string over kAllFaultCauses; nullopt otherwise ("none" included).
 std::optional<FaultCause> parse_fault_cause(std::string_view name);

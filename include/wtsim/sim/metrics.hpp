@@ -66,12 +66,12 @@ struct Metrics {
   double fault_at_s = -1.0;
   // Counters of the run (controller, bus, drive).
   std::uint64_t feedback_held = 0;     // cycles on the last good feedback
-  std::uint64_t feedback_stale = 0;    // feedback with another cycle's counter, rejected
+  std::uint64_t feedback_late = 0;     // TPDOs that came after their cycle's deadline
   std::uint64_t feedback_invalid = 0;  // non-finite feedback, rejected
   std::uint64_t limited_cycles = 0;    // torque or rate limit active
-  std::uint64_t frames_rejected = 0;   // frames the codec refused (controller side)
+  std::uint64_t frames_rejected = 0;   // frames the master could not use
   std::uint64_t frames_corrupted = 0;  // injected
-  std::uint64_t commands_refused = 0;  // by the drive
+  std::uint64_t commands_refused = 0;  // cycles a drive limited the torque (bit 11)
   std::uint64_t watchdog_trips = 0;    // the drive's
   int cycles = 0;
   int evaluated_cycles = 0;  // after the settling time: those the deviations are taken over

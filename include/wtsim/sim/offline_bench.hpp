@@ -6,6 +6,11 @@
 //        controller computes u_k and sends the command -> emulator applies it at
 //        t_k + (k0 + lambda0) T and holds it; the shaft is integrated in sub-steps.
 //
+// On the CANopen bus the start-up (boot-up, SDO configuration, NMT start, the 402 walk to
+// Operation enabled) runs first, in virtual time before t = 0 with the shaft waiting; the drives
+// then make no torque until the first command takes effect (CiA 402: torque only from Operation
+// enabled on). On the ideal bus the drive holds the steady state's command from before t = 0.
+//
 // References: raw (undelayed) and delay-aligned. With the wind input these are the
 // continuous turbine J_t fed the wind v(t) and v(t - d); with the linear torque_sine input they
 // are the inertia J_t fed the sampled Delta T_k through a hold without, and with, the delay d
@@ -15,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "wtsim/can/codec.hpp"
+#include "wtsim/bench/bus_config.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/emulator/emulator_core.hpp"
 #include "wtsim/model/turbine.hpp"
@@ -41,10 +46,11 @@ struct BenchConfig {
   double settle_s = 5.0;           // skipped before the metrics
   double hf_cutoff_hz = 1.0;
   double divergence_speed_radps = 1000.0;
-  // true: every frame through the CAN codec (its quantization included); false: the messages
-  // as they are (the algorithm alone).
-  bool bus_codec = true;
-  can::CodecConfig can;
+  // true: the bus is CANopen, every cycle through the controller's master and the emulated CiA
+  // 402 drives (the wire's quantisation, per-thousand torque and the velocity unit, included);
+  // false: the ideal bus, the core's messages as they are (the algorithm alone).
+  bool canopen_bus = true;
+  bench::BusConfig can;
 };
 
 // The operating point a run starts from: its speed, the unbalanced torque there, and the net

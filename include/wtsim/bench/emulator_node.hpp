@@ -1,0 +1,116 @@
+#pragma once
+// The emulator's side of the bus: the bench's drives as CiA 402 devices (canopen::DriveDevice)
+// on one shaft (emulator::EmulatorCore), the same offline and in real time.
+//
+//   SYNC        the shaft advanced and sampled: each device's velocity and torque actual set
+//               (set_actual) before it sees the SYNC, so its TPDO1 carries omega(t_k); the SYNC
+//               actuates the RPDOs of the cycle before (CiA 301: a synchronous RPDO acts at the
+//               next SYNC), and the torque of each drive in Operation enabled goes on the delay
+//               line (EmulatorCore::on_actuated: in effect (k0 + lambda0) T after the SYNC of the
+//               cycle that computed it). A cycle whose feedback the injected faults drop has its
+//               TPDOs withheld.
+//   otherwise   frames go to every device (each takes what is its own); each call ends with the
+//               devices' timers (poll) and their torque when they act on their own: a stop ramp
+//               or a fault reaction (CiA 402 quick stop / fault reaction, at 0x6087) and a power
+//               stage off act at once (EmulatorCore::set_now).
+//
+// A measured generator (GeneratorMode::kMeasured) has its own controller here, the equipment
+// under test: the device runs under local control (its controlword and target set here, not by
+// RPDO), enabled at power on, and at each SYNC its target is the generator law's torque at the
+// sampled speed (law(speed, t)), in effect at once.
+//
+// Watchdog: a commanded drive in Operation enabled that gets no RPDO for watchdog_cycles periods
+// faults (CiA 402 fault, EMCY 0x8250 "RPDO timeout", 0x603F set): its fault reaction ramps its
+// torque to zero. The devices' heartbeat consumers (0x1016) fault them too (0x8130) when the
+// master's heartbeat stops.
+//
+// Real-time safe after construction.
+
+#include <array>
+#include <cstdint>
+
+#include "wtsim/can/transport.hpp"
+#include "wtsim/canopen/drive_device.hpp"
+#include "wtsim/emulator/emulator_core.hpp"
+
+namespace wtsim::bench {
+
+struct EmulatorNodeStats {
+  std::uint64_t syncs = 0;
+  std::uint64_t rpdos = 0;           // RPDO1 frames received, all nodes
+  std::uint64_t tpdos_withheld = 0;  // dropped by the injected faults
+  std::uint64_t watchdog_trips = 0;  // drives faulted by the RPDO watchdog
+  std::uint64_t send_failures = 0;
+  std::uint64_t bus_down = 0;
+  std::uint64_t output_overflows = 0;  // frames the devices could not queue
+};
+
+// The measured generator's own law: its torque (N·m, a load) at shaft speed w and time t.
+struct GeneratorLaw {
+  double (*torque_nm)(const void* context, double speed_radps, double t) = nullptr;
+  const void* context = nullptr;
+};
+
+class EmulatorNode {
+ public:
+  // generator: null when the emulator does not host it. epoch_ns: the device time (ns) of the
+  // core's t = 0. law: the measured generator's (required then; its device under local control).
+  EmulatorNode(emulator::EmulatorCore& core, canopen::DriveDevice& drive,
+               canopen::DriveDevice* generator, can::Transport& bus, std::int64_t epoch_ns,
+               GeneratorLaw law = {});
+
+  // Initialisation done: boot-ups on the bus.
+  void power_on(std::int64_t now_ns) noexcept;
+  // Every frame until the deadline (a past deadline: those queued), each at clock() (ns), then
+  // poll(). Returns how many.
+  template <typename Clock>
+  int pump(std::int64_t deadline_ns, Clock&& clock) noexcept {
+    int n = 0;
+    can::Frame f;
+    std::int64_t rx = 0;
+    while (true) {
+      const can::RecvStatus st = bus_.receive(f, deadline_ns, rx);
+      if (st == can::RecvStatus::kDown) ++stats_.bus_down;
+      if (st != can::RecvStatus::kMessage) break;
+      handle(f, clock());
+      ++n;
+    }
+    poll(clock());
+    return n;
+  }
+  void handle(const can::Frame& f, std::int64_t now_ns) noexcept;
+  // The devices' timers, the watchdog, their own torque; frames out.
+  void poll(std::int64_t now_ns) noexcept;
+
+  // The device time of the core's t = 0: SYNCs before it leave the shaft alone (it is sampled,
+  // not advanced, and nothing is actuated on it).
+  void set_epoch(std::int64_t epoch_ns) noexcept { epoch_ns_ = epoch_ns; }
+  double time_s(std::int64_t now_ns) const noexcept {
+    return static_cast<double>(now_ns - epoch_ns_) * 1e-9;
+  }
+  const EmulatorNodeStats& stats() const noexcept { return stats_; }
+  bool any_fault() const noexcept;
+
+ private:
+  struct Machine {
+    canopen::DriveDevice* device = nullptr;
+    unsigned channel = 0;  // emulator::kDrive / kGenerator
+    bool local = false;    // under local control (a measured generator)
+    std::int64_t last_rpdo_ns = 0;
+    bool armed = false;  // in Operation enabled with an RPDO seen since
+  };
+  void on_sync(const can::Frame& f, std::int64_t now_ns) noexcept;
+  void own_torques(std::int64_t now_ns) noexcept;
+  void flush(bool withhold_tpdos) noexcept;
+
+  emulator::EmulatorCore& core_;
+  can::Transport& bus_;
+  std::int64_t epoch_ns_;
+  GeneratorLaw law_;
+  std::array<Machine, 2> machines_{};
+  std::size_t count_ = 0;
+  std::int64_t watchdog_ns_ = 0;
+  EmulatorNodeStats stats_;
+};
+
+}  // namespace wtsim::bench

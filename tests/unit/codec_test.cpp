@@ -102,6 +102,8 @@ TEST(Codec, SyncCounterWrapsAt240) {
 }
 
 // An independent reading of the DBC file: Intel byte order signals, factor/offset, signedness.
+// The codec's own-design frames are described by tests/unit/data/wtsim-own-protocol.dbc (the bus
+// is becoming CANopen: config/can/wtsim.dbc describes the CANopen session now).
 struct DbcSignal {
   int start, length;
   bool is_signed;
@@ -147,7 +149,8 @@ double dbc_value(const Frame& f, const DbcSignal& s) {
 }
 
 TEST(Dbc, DescribesTheCodecExactly) {
-  const auto dbc = read_dbc(std::string(WTSIM_SOURCE_DIR) + "/config/can/wtsim.dbc");
+  const auto dbc =
+      read_dbc(std::string(WTSIM_SOURCE_DIR) + "/tests/unit/data/wtsim-own-protocol.dbc");
   ASSERT_EQ(dbc.size(), 5u);
   const Codec codec(CodecConfig{});
   EXPECT_EQ(dbc.at("SYNC").id, codec.config().sync_id);

@@ -31,12 +31,20 @@ add_executable(wtsim_unit_tests
   unit/canopen_402_test.cpp
   unit/canopen_drive_device_test.cpp
   unit/canopen_master_test.cpp
+  unit/canopen_published_eds_test.cpp
   unit/drive_file_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_socketcan wtsim_rt
                       wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
 gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
+
+# The emulated drive's EDS as the device itself writes it (canopen::DriveDevice::write_eds): how
+# config/can/wtsim-drive.eds, the published and reviewed EDS, is regenerated (by hand; the build
+# never writes into the source tree). The unit test canopen_published_eds_test holds the
+# published file against the device.
+add_executable(wtsim_write_drive_eds support/write_drive_eds.cpp)
+target_link_libraries(wtsim_write_drive_eds PRIVATE wtsim_config)
 
 add_executable(wtsim_integration_tests
   integration/analyze_cli_test.cpp

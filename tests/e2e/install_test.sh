@@ -7,7 +7,7 @@ work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 cmake --install "$build" --prefix "$work/p" >/dev/null
 for f in bin/wtsim bin/wtsim-controller bin/wtsim-emulator etc/wtsim/scenarios/table1.yaml \
-         etc/wtsim/can/wtsim.dbc lib/systemd/system/wtsim.target \
+         etc/wtsim/can/wtsim.dbc etc/wtsim/can/wtsim-drive.eds lib/systemd/system/wtsim.target \
          lib/systemd/system/wtsim-controller.service lib/systemd/system/wtsim-emulator.service \
          lib/sysusers.d/wtsim.conf lib/systemd/network/80-vcan0.netdev \
          lib/modules-load.d/wtsim-can.conf share/wtsim/vcan-setup/vm-run \

@@ -114,6 +114,17 @@ add_test(NAME sd_notify_ready_watchdog_stall
                  $<TARGET_FILE:wtsim_sd_notify_probe> $<TARGET_FILE:wtsim-controller>
                  ${PROJECT_SOURCE_DIR}/config/scenarios/table1.yaml)
 set_tests_properties(sd_notify_ready_watchdog_stall PROPERTIES TIMEOUT 900)
+# A whole CANopen session (canopen::Master and two canopen::DriveDevice from the shipped drive
+# files, in memory, virtual time) written as a candump -L log, decoded by the independent reader
+# tests/e2e/canopen_dbc.py with config/can/wtsim.dbc and config/can/wtsim-drive.eds: every frame
+# explained, the SDO objects named by the EDS, the CiA 402 walk and the torque in order. The
+# reader itself is tested on hand-written CiA 301 frames (canopen_dbc_reader).
+add_test(NAME canopen_dbc_reader COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/canopen_dbc_test.py)
+add_executable(wtsim_canopen_session_log support/canopen_session_log.cpp)
+target_link_libraries(wtsim_canopen_session_log PRIVATE wtsim_config)
+add_test(NAME canopen_session_log_decodes
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/canopen_session_log_test.py
+                 $<TARGET_FILE:wtsim_canopen_session_log> ${PROJECT_SOURCE_DIR})
 add_test(NAME install_and_debian_package
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/install_test.sh ${CMAKE_BINARY_DIR})
 add_test(NAME install_writes_only_under_prefix

@@ -130,6 +130,11 @@ def main(argv):
               f"node {node}: {len(sdo)} SDO transfers, each names an EDS object and succeeded: "
               + "; ".join(f"{t.kind} {t.index:04X}:{t.subindex:02X} {t.name}" for t in sdo))
         done = {(t.kind, t.index, t.subindex): t.value for t in sdo}
+        named = {(t.index, t.subindex): t.name for t in sdo}
+        standard = {(0x1000, 0): "Device type", (0x6076, 0): "Motor rated torque",
+                    (0x6060, 0): "Modes of operation", (0x1017, 0): "Producer heartbeat time"}
+        check(all(named.get(k) == n for k, n in standard.items()),
+              f"node {node}: the EDS names them as CiA 301/402 do")
         dev_type = done.get(("upload", 0x1000, 0))
         check(dev_type is not None and dev_type & 0xFFFF == 402,
               f"node {node}: 1000:00 Device type read, profile 402 ({dev_type!r})")
@@ -151,8 +156,9 @@ def main(argv):
         "no SYNC or PDO after NMT enter pre-operational")
 
     for node, name in ((1, "drive"), (2, "generator")):
-        rpdo = [e for e in ev if e.kind == "RPDO1" and e.node == node]
-        tpdo = [e for e in ev if e.kind == "TPDO1" and e.node == node]
+        # (A frame the DBC could not decode has no signals: it is counted above.)
+        rpdo = [e for e in ev if e.kind == "RPDO1" and e.node == node and e.signals]
+        tpdo = [e for e in ev if e.kind == "TPDO1" and e.node == node and e.signals]
         cws = [e.signals[f"{name}_controlword"] for e in rpdo]
         sws = [e.signals[f"{name}_statusword"] for e in tpdo]
         check(is_subsequence([0x0006, 0x0007, 0x000F], collapse(cws)),
@@ -180,6 +186,8 @@ def main(argv):
         check(nonzero and all(t == targets[node] for _, t in nonzero) and len(nonzero) >= 50,
               f"{name}: {len(nonzero)} RPDOs with the asked target {targets[node]} per thousand "
               f"({targets[node] / 10:g} N m with the shipped 100 N m rating)")
+        if not nonzero:
+            continue
         first, last = nonzero[0][0], nonzero[-1][0]
         check(all(t != 0 for i, t in torque if first <= i <= last)
               and all(t == 0 for i, t in torque if i > last),
@@ -199,8 +207,9 @@ def main(argv):
     net_nm = (targets[1] + targets[2]) / 1000 * 100.0
     per_cycle_rpm = net_nm / inertia * period * 60 / (2 * math.pi)
     v = [(e.signals["drive_velocity_actual"], e.signals["drive_torque_actual"]) for e in ev
-         if e.kind == "TPDO1" and e.node == 1]
-    g = [e.signals["generator_velocity_actual"] for e in ev if e.kind == "TPDO1" and e.node == 2]
+         if e.kind == "TPDO1" and e.node == 1 and e.signals]
+    g = [e.signals["generator_velocity_actual"] for e in ev
+         if e.kind == "TPDO1" and e.node == 2 and e.signals]
     check([x for x, _ in v] == g, "drive and generator report the same shaft speed")
     steps = [b[0] - a[0] for a, b in zip(v, v[1:]) if a[1] and b[1]]
     check(len(steps) >= 45 and all(abs(s - per_cycle_rpm) <= 0.0015 for s in steps),

@@ -732,8 +732,8 @@ class Event:
 @dataclasses.dataclass
 class Session:
     """decode_session()'s answer: events (one per frame, in order), sdo (the transfers, in the
-    order they began), unexplained [(frame index, time, can_id, data, reason)], and problems
-    that are not a single frame's (an SDO transfer left open)."""
+    order they began), and unexplained [(frame index, time, can_id, data, reason)]: the frames
+    it cannot explain, and the transfers left open (at their last frame)."""
 
     events: list = dataclasses.field(default_factory=list)
     sdo: list = dataclasses.field(default_factory=list)

@@ -109,7 +109,8 @@ class Dbc(unittest.TestCase):
             self.assertNotIn("y", v)
             self.assertEqual(v["f"], 1.5)
             with self.assertRaises(ValueError):
-                co.read_dbc(write(tmp, "bad.dbc", text.replace("(1,0) [0|0] \"\" B\n ", "(1,0)\n ", 1)))
+                broken = text.replace('(1,0) [0|0] "" B\n ', "(1,0)\n ", 1)
+                co.read_dbc(write(tmp, "bad.dbc", broken))
 
     def test_cantools_agrees_when_installed(self):
         diffs = co.cantools_cross_check(DBC, self.dbc)
@@ -222,7 +223,8 @@ class Session(unittest.TestCase):
         self.assertEqual(t[1].value, 10)
         self.assertEqual(t[2].value, "wtsim emulated drive")
         self.assertFalse(t[2].expedited)
-        self.assertEqual((t[3].abort_code, t[3].aborted_by, t[3].name), (0x06020000, "server", None))
+        self.assertEqual((t[3].abort_code, t[3].aborted_by, t[3].name),
+                         (0x06020000, "server", None))
         self.assertIn("Object does not exist", str(t[3]))
         self.assertEqual(s.events[0].text, "NMT reset communication all nodes")
         self.assertEqual(s.events[1].text, "node 1 heartbeat boot-up")

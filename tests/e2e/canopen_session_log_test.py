@@ -81,7 +81,8 @@ def main(argv):
              os.path.join(source, "config/drives/wtsim-emulated-generator.yaml")],
             capture_output=True, text=True, timeout=120)
         sys.stderr.write(run.stderr)
-        if not check(run.returncode == 0, f"the session ran to its clean stop (exit {run.returncode})"):
+        if not check(run.returncode == 0,
+                     f"the session ran to its clean stop (exit {run.returncode})"):
             return 1
         facts = {}
         for line in run.stdout.splitlines():

@@ -31,12 +31,20 @@ add_executable(wtsim_unit_tests
   unit/canopen_402_test.cpp
   unit/canopen_drive_device_test.cpp
   unit/canopen_master_test.cpp
+  unit/canopen_published_eds_test.cpp
   unit/drive_file_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_socketcan wtsim_rt
                       wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
 gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
+
+# The emulated drive's EDS as the device itself writes it (canopen::DriveDevice::write_eds): how
+# config/can/wtsim-drive.eds, the published and reviewed EDS, is regenerated (by hand; the build
+# never writes into the source tree). The unit test canopen_published_eds_test holds the
+# published file against the device.
+add_executable(wtsim_write_drive_eds support/write_drive_eds.cpp)
+target_link_libraries(wtsim_write_drive_eds PRIVATE wtsim_config)
 
 add_executable(wtsim_integration_tests
   integration/analyze_cli_test.cpp
@@ -106,6 +114,17 @@ add_test(NAME sd_notify_ready_watchdog_stall
                  $<TARGET_FILE:wtsim_sd_notify_probe> $<TARGET_FILE:wtsim-controller>
                  ${PROJECT_SOURCE_DIR}/config/scenarios/table1.yaml)
 set_tests_properties(sd_notify_ready_watchdog_stall PROPERTIES TIMEOUT 900)
+# A whole CANopen session (canopen::Master and two canopen::DriveDevice from the shipped drive
+# files, in memory, virtual time) written as a candump -L log, decoded by the independent reader
+# tests/e2e/canopen_dbc.py with config/can/wtsim.dbc and config/can/wtsim-drive.eds: every frame
+# explained, the SDO objects named by the EDS, the CiA 402 walk and the torque in order. The
+# reader itself is tested on hand-written CiA 301 frames (canopen_dbc_reader).
+add_test(NAME canopen_dbc_reader COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/canopen_dbc_test.py)
+add_executable(wtsim_canopen_session_log support/canopen_session_log.cpp)
+target_link_libraries(wtsim_canopen_session_log PRIVATE wtsim_config)
+add_test(NAME canopen_session_log_decodes
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/canopen_session_log_test.py
+                 $<TARGET_FILE:wtsim_canopen_session_log> ${PROJECT_SOURCE_DIR})
 add_test(NAME install_and_debian_package
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/install_test.sh ${CMAKE_BINARY_DIR})
 add_test(NAME install_writes_only_under_prefix

@@ -670,13 +670,12 @@ TEST(CanopenPublishedEds, GeneratorIsTheSameDeviceAtNode2) {
   const canopen::DriveDeviceConfig c = device_config("wtsim-emulated-generator.yaml");
   ASSERT_EQ(c.node_id, 2);
   canopen::DriveDevice dev(c);
-  // 0x1008 is each drive file's name; everything else is the EDS's, with $NODEID = 2.
-  const std::set<Key> name = {{0x1008, 0}};
+  // The same device, 0x1008 included; every object the EDS's, with $NODEID = 2.
   EXPECT_EQ(eds.entries.at({0x1008, 0}).default_text, "wtsim emulated drive");
-  EXPECT_EQ(dev.dictionary().get_string(0x1008, 0), "wtsim emulated generator");
-  const auto p = dictionary_vs_eds(eds, dev, name);
+  EXPECT_EQ(dev.dictionary().get_string(0x1008, 0), "wtsim emulated drive");
+  const auto p = dictionary_vs_eds(eds, dev);
   EXPECT_TRUE(p.empty()) << joined(p);
-  const auto b = bus_vs_eds(eds, dev, name);
+  const auto b = bus_vs_eds(eds, dev);
   EXPECT_TRUE(b.empty()) << joined(b);
 }
 

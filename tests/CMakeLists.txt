@@ -96,6 +96,12 @@ foreach(kernel stock rt)
            COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_load_vm.sh ${CMAKE_BINARY_DIR} --kernel ${kernel})
   set_tests_properties(e2e_load_vm_${kernel} PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
 endforeach()
+# The emulated drive driven by a CANopen master that is not wtsim's controller: plain cansend
+# NMT, SDO, SYNC and RPDO frames (tests/e2e/third_party_master.sh) by the EDS's standard
+# sequence, checked from the candump log against the EDS and the DBC (check_third_party.py).
+add_test(NAME e2e_third_party_master_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_third_party_vm.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e_third_party_master_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
 add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
 add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)

@@ -6,7 +6,8 @@
 # What the controller's CANopen master does with it, in order (CiA 301 / CiA 402):
 #   1. NMT reset communication, then it waits for the drive's boot-up (0x700 + node_id [00]);
 #   2. reads 0x1000 (the low 16 bits must be 402: a CiA 402 drive) and, when `identity` is
-#      given, 0x1018:01 vendor id and 0x1018:02 product code; 0x6076 when verify_rated_torque;
+#      given, 0x1018:01 vendor id and 0x1018:02 product code; 0x6076 when verify_rated_torque,
+#      0x60A9 when verify_velocity_unit;
 #   3. writes 0x6060 = 10 (cyclic synchronous torque), the PDO mapping when `pdo_mapping` is
 #      given, 0x1017 = heartbeat_ms, then every `sdo_writes` entry, in order; any SDO abort stops
 #      the start-up with the object, the abort code and its meaning;
@@ -39,6 +40,10 @@ velocity_unit_rpm: 1.0
 # Read 0x6076 back at start-up and stop if it is not round(1000 rated_torque_nm) mN m. Leave on
 # unless the drive has no 0x6076.
 verify_rated_torque: true
+# Read 0x60A9 (SI unit velocity, optional in CiA 402) and stop if it is not velocity_unit_rpm as
+# 10^e min^-1 (e.g. 0xFDB44700 for 0.001 min^-1). Only for a drive that has 0x60A9 and a
+# power-of-ten unit.
+verify_velocity_unit: false
 
 # --- heartbeat ---------------------------------------------------------------------------------
 # The drive's heartbeat period, written to its 0x1017 (ms; 0: none, and then

@@ -9,6 +9,7 @@ velocity_unit_rpm: 0.001
 heartbeat_ms: 100
 consumer_heartbeat_ms: 300
 verify_rated_torque: true
+verify_velocity_unit: true   # 0x60A9 = 0xFDB44700: 10^-3 min^-1
 pdo_mapping: default
 timeouts:
   boot_up_ms: 5000

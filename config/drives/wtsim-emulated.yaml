@@ -12,6 +12,7 @@ velocity_unit_rpm: 0.001    # one 0x606C unit = 0.001 min^-1 (1.05e-4 rad/s)
 heartbeat_ms: 100           # written to the drive's 0x1017
 consumer_heartbeat_ms: 300  # the master declares the drive lost after 300 ms without one
 verify_rated_torque: true
+verify_velocity_unit: true   # 0x60A9 = 0xFDB44700: 10^-3 min^-1
 pdo_mapping: default        # RPDO1 controlword + target torque, TPDO1 statusword + velocity
                             # actual + torque actual: the emulator's own mapping
 timeouts:

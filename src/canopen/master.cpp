@@ -111,6 +111,16 @@ std::uint32_t DriveUnits::rated_torque_mnm() const noexcept {
 
 // ---- validation ----
 
+namespace {
+// 0x60A9 for a velocity unit of 10^e min^-1; 0 when it is not such a power of ten.
+std::uint32_t velocity_unit_object(double rpm) {
+  const double e = std::log10(rpm);
+  const double er = std::round(e);
+  if (!std::isfinite(e) || std::abs(e - er) > 1e-9 || er < -6 || er > 3) return 0;
+  return std::uint32_t{static_cast<std::uint8_t>(static_cast<std::int8_t>(er))} << 24 | 0x00B44700u;
+}
+}  // namespace
+
 void validate(const NodePlan& p) {
   auto need = [&](bool ok, const std::string& what) {
     if (!ok) {
@@ -124,6 +134,8 @@ void validate(const NodePlan& p) {
   need(p.units.max_torque_permille >= 1, "max torque must be 1..32767 per thousand");
   need(std::isfinite(p.units.velocity_unit_rpm) && p.units.velocity_unit_rpm > 0.0,
        "velocity unit must be > 0 min^-1");
+  need(!p.verify_velocity_unit || velocity_unit_object(p.units.velocity_unit_rpm) != 0,
+       "verify_velocity_unit needs a velocity unit that is a power of ten, 1e-6 to 1e3 min^-1");
   need(p.heartbeat_consumer_ms == 0 ||
            (p.heartbeat_producer_ms > 0 && p.heartbeat_consumer_ms > p.heartbeat_producer_ms),
        "heartbeat consumer time must be 0 (off) or above the producer time (and the producer on)");
@@ -206,6 +218,8 @@ const char* to_string(StartupStep s) noexcept {
       return "identity";
     case StartupStep::kRatedTorque:
       return "rated torque";
+    case StartupStep::kVelocityUnit:
+      return "velocity unit";
     case StartupStep::kConfigure:
       return "configure";
     case StartupStep::kEnable:
@@ -322,6 +336,9 @@ std::string describe(const MasterError& e) {
       if (e.step == StartupStep::kDeviceType) {
         s += " (profile " + std::to_string(e.found & 0xFFFFu) + "), expected profile " +
              std::to_string(e.expected) + " in the low 16 bits";
+      } else if (e.step == StartupStep::kVelocityUnit) {
+        s += ", expected " + hex(e.expected, 8) +
+             " (the drive file's velocity_unit_rpm as 10^e min^-1: prefix e in bits 24..31)";
       } else if (e.step == StartupStep::kRatedTorque) {
         s += " (" + std::to_string(e.found) + " mN m), expected " + std::to_string(e.expected) +
              " mN m (the drive file's rated_torque_nm)";
@@ -387,6 +404,10 @@ Master::Node::Node(const NodePlan& p)
   }
   if (p.verify_rated_torque) {
     upload(StartupStep::kRatedTorque, 0x6076, 0, p.units.rated_torque_mnm(), SdoOp::Check::kEqual);
+  }
+  if (p.verify_velocity_unit) {
+    upload(StartupStep::kVelocityUnit, 0x60A9, 0, velocity_unit_object(p.units.velocity_unit_rpm),
+           SdoOp::Check::kEqual);
   }
   if (p.commanded) download(0x6060, 0, 1, static_cast<std::uint8_t>(kModeCst));  // else: its own
   const std::span<const std::uint32_t> rmap =

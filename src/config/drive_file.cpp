@@ -97,6 +97,7 @@ DriveFile read(const MapReader& doc) {
   }
   p.heartbeat_consumer_ms = static_cast<std::uint16_t>(consumer);
   p.verify_rated_torque = doc.boolean("verify_rated_torque", false);
+  p.verify_velocity_unit = doc.boolean("verify_velocity_unit", false);
 
   if (auto id = doc.optional_map("identity")) {
     p.identity = canopen::DriveIdentity{

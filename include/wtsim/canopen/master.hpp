@@ -18,7 +18,8 @@
 //   2. kConfiguring   node by node, one SDO at a time, each answer within the SDO timeout:
 //                     upload 1000:00 (low 16 bits = the profile, 402), 1018:01 vendor id and
 //                     1018:02 product code (when an identity is given), 6076:00 rated torque
-//                     (when verify_rated_torque); download 6060:00 = 10 (CST, i8; not to a
+//                     (when verify_rated_torque), 60A9:00 the velocity unit (when
+//                     verify_velocity_unit); download 6060:00 = 10 (CST, i8; not to a
 //                     monitored node); the PDO mapping when asked (per PDO: COB-ID with bit 31
 //                     set, transmission type 1, mapping sub0 = 0, the entries, sub0 = n, COB-ID
 //                     with bit 31 clear; the transmission type is written while the PDO is not
@@ -205,6 +206,10 @@ struct NodePlan {
   // The master's consumer time for this node (0: not monitored); above the producer time.
   std::uint16_t heartbeat_consumer_ms = 300;
   bool verify_rated_torque = false;  // upload 0x6076 and compare with units.rated_torque_mnm()
+  // Upload 0x60A9 (SI unit velocity) and compare with 10^e min⁻¹ = units.velocity_unit_rpm
+  // (CiA 402: prefix e in bits 24..31, 0xB4 revolution, 0x47 minute, 0x00): the unit must then be
+  // a power of ten from 1e-6 to 1e3.
+  bool verify_velocity_unit = false;
   // true: the master commands the drive (0x6060 = CST, the controlword and the target torque in
   // RPDO1). false: a monitored node, run by its own controller: the master configures its
   // communication and reads its TPDO1, nothing more (see "Monitored nodes" above); its TPDO1
@@ -248,6 +253,7 @@ enum class StartupStep : std::uint8_t {
   kDeviceType,
   kIdentity,
   kRatedTorque,
+  kVelocityUnit,
   kConfigure,
   kEnable,
   kStop,

@@ -13,6 +13,8 @@
 //   heartbeat_ms            integer 0..65535 (the drive's 0x1017) 100
 //   consumer_heartbeat_ms   0, or heartbeat_ms < t <= 65535       3 heartbeat_ms (max 65535)
 //   verify_rated_torque     bool (read 0x6076 back and compare)  false
+//   verify_velocity_unit    bool (read 0x60A9 and compare with velocity_unit_rpm, which must
+//                           then be a power of ten)             false
 //   identity                {vendor_id, product_code}: u32 each  absent: not checked
 //   sdo_writes              list of {index 0x1000..0xFFFF, subindex 0..255 (0), size 1..4,
 //                           value (signed or unsigned, fitting size bytes)}; not 0x6060 or

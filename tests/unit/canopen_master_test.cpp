@@ -405,6 +405,24 @@ TEST(canopen_Master, AWrongDeviceTypeOrIdentityIsAClearError) {
     EXPECT_THAT(describe(r.m.error()),
                 HasSubstr("6076:00 is 0x0000C350 (50000 mN m), expected 100000 mN m"));
   }
+  {
+    // The velocity unit (0x60A9) is 0.01 min^-1 (0xFEB44700), the drive file says 0.001.
+    NodePlan p = plan();
+    p.verify_velocity_unit = true;
+    Rig r(config({p}));
+    r.m.start(0);
+    r.next();
+    r.feed(0x701, {0x00});
+    r.sdo("601: 40 00 10 00 00 00 00 00", {0x43, 0x00, 0x10, 0x00, 0x92, 0x01, 0x00, 0x00});
+    r.sdo("601: 40 A9 60 00 00 00 00 00", {0x43, 0xA9, 0x60, 0x00, 0x00, 0x47, 0xB4, 0xFE});
+    ASSERT_TRUE(r.m.failed());
+    EXPECT_EQ(r.m.error().step, StartupStep::kVelocityUnit);
+    EXPECT_THAT(describe(r.m.error()),
+                HasSubstr("node 1: velocity unit: 60A9:00 is 0xFEB44700, expected 0xFDB44700"));
+    // A unit that is no power of ten cannot be checked: refused at setup.
+    p.units.velocity_unit_rpm = 0.002;
+    EXPECT_THROW(validate(p), std::invalid_argument);
+  }
 }
 
 TEST(canopen_Master, AnUnansweredSdoTimesOutAndIsAborted) {

@@ -116,7 +116,7 @@ def main():
     print(f"      start-up: NMT reset communication to both drives in Operation enabled "
           f"{ctl['startup_s']:.3f} s ({ctl['startup_cycles']} cycles after NMT start); "
           f"clean stop {ctl['stop_s']:.3f} s")
-    expect(ctl["stopped_clean"] and all(x["drive_state"] == "Ready to switch on" for x in ctl["nodes"]),
+    expect(ctl["stopped_clean"] and all(x["drive_state"] == "ready to switch on" for x in ctl["nodes"]),
            "normal: the clean stop leaves both drives switched on but disabled (Ready to switch on)")
     # Not zero: under software emulation on a busy host a VM stall longer than the 30 ms
     # feedback timeout happens. Such a cycle is left out of the comparisons with the bus below.
@@ -153,7 +153,9 @@ def main():
            f"the EDS ({len(frames)} frames, {len(session.unexplained)} unexplained: "
            f"{session.unexplained[:3]})")
     failed = [str(t) for t in session.sdo if t.result != "ok"]
-    expect(not failed and len(session.sdo) >= 10,
+    # Per drive: upload 1000:00, 6076:00 and 60A9:00, download 6060:00 and 1017:00 (the shipped
+    # files).
+    expect(not failed and len(session.sdo) == 10,
            f"normal: the start-up's SDO transfers ({len(session.sdo)}) all succeed {failed[:3]}")
     k0 = ctl["startup_cycles"]
     for node, prefix in ((1, "drive"), (2, "generator")):
@@ -186,7 +188,8 @@ def main():
           f"stuffing {worst:.0f}); utilisation at 500 kbit/s {100 * nominal / (period * 500e3):.2f} % "
           f"({100 * worst / (period * 500e3):.2f} %), at 1 Mbit/s {100 * nominal / (period * 1e6):.2f} % "
           f"({100 * worst / (period * 1e6):.2f} %)")
-    expect(4.9 < per_cycle < 5.9, "normal: SYNC, 2 TPDO1, 2 RPDO1 a cycle and the heartbeats")
+    # SYNC, two TPDO1 and two RPDO1 a cycle, and three heartbeats every 100 ms (1.2 a cycle).
+    expect(abs(per_cycle - 6.2) < 0.15, "normal: SYNC, 2 TPDO1, 2 RPDO1 a cycle and the heartbeats")
 
     # Wake-up latency beside cyclictest's, same priority and period, same run.
     ct = cyclictest_latencies(os.path.join(n, "cyclictest.txt"))
@@ -242,7 +245,7 @@ def main():
     expect(all(c in (0x8250, 0x8130) for c in codes) and e3["faulted_at_exit"],
            f"kill controller: both drives in Fault by the RPDO watchdog (0x8250) or the heartbeat "
            f"consumer (0x8130): 0x603F = {[hex(c) for c in codes]}")
-    expect(all(x["drive_state"] == "Fault" for x in e3["nodes"]) and e3["applied_torque_at_exit_nm"] == 0.0,
+    expect(all(x["drive_state"] == "fault" for x in e3["nodes"]) and e3["applied_torque_at_exit_nm"] == 0.0,
            "kill controller: torque ramped to zero, the drives latched in Fault")
 
     # ---- scene 3b: SIGTERM to the controller ----

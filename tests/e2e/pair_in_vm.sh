@@ -35,9 +35,13 @@ nobody="/usr/bin/setpriv --reuid=65534 --regid=65534 --clear-groups --inh-caps=-
 $nobody wtsim-controller --config $cfg --interface vcan0 --duration-s 1 \
   > $o/normal/norights.out 2>&1
 echo $? > $o/normal/norights.rc
-$nobody wtsim-controller --config $cfg --interface vcan0 --duration-s 1 --best-effort \
-  --set protection.max_missing_feedback=1000 --summary-json /tmp/be.json > /dev/null 2>&1
+wtsim-emulator --config $cfg --interface vcan0 &
+emu=$!
+sleep 0.5
+$nobody wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 1 --best-effort \
+  --summary-json /tmp/be.json > /dev/null 2>&1
 echo $? > $o/normal/besteffort.rc
+kill -TERM $emu; wait $emu
 cp /tmp/be.json $o/normal/besteffort.json 2>/dev/null
 
 echo "== scene 2: the emulator is killed mid-run"
@@ -81,12 +85,18 @@ sleep 0.3
 kill $dump; kill -TERM $emu; wait $emu 2>/dev/null; wait $dump 2>/dev/null
 
 echo "== scene 4: vcan0 down for 0.1 s (ridden through), then for 3 s (both stop safe)"
-# A 400 ms watchdog: the short outage plus a software-emulation stall must not reach it.
-wtsim-emulator --config $cfg --set emulator.watchdog_cycles=10 --interface vcan0 \
+# A 400 ms RPDO watchdog and 1 s heartbeat consumers on both sides: the short outage plus the
+# time ip takes to start under software emulation (70 to 200 ms) plus a stall must not reach
+# them; the 3 s outage does.
+for f in wtsim-emulated wtsim-emulated-generator; do
+  sed 's/^consumer_heartbeat_ms: .*/consumer_heartbeat_ms: 1000/' config/drives/$f.yaml > /tmp/$f.yaml
+done
+link="--set can.drive_file=/tmp/wtsim-emulated.yaml --set can.generator_file=/tmp/wtsim-emulated-generator.yaml --set can.drive_consumer_ms=1000"
+wtsim-emulator --config $cfg --set emulator.watchdog_cycles=10 $link --interface vcan0 \
   --summary-json $o/link/emulator.json &
 emu=$!
 sleep 0.5
-wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \
+wtsim-controller --config $cfg $slow $link --interface vcan0 --duration-s 30 \
   --summary-json $o/link/controller.json --telemetry $o/link/telemetry.csv &
 ctl=$!
 sleep 4

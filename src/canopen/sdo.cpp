@@ -84,7 +84,7 @@ can::Frame SdoServer::abort(std::uint16_t index, std::uint8_t sub, std::uint32_t
 }
 
 bool SdoServer::on_frame(const can::Frame& f, std::int64_t now_ns, can::Frame& out) noexcept {
-  if (f.id != request_id() || f.len < 8) return false;
+  if (f.id != request_id() || f.len != 8) return false;  // SDO frames are 8 bytes
   switch (f.data[0] >> 5) {
     case kCcsInitiateDownload:
       return initiate_download(f, now_ns, out);
@@ -334,7 +334,7 @@ void SdoClient::next_download_segment(can::Frame& out) noexcept {
 }
 
 bool SdoClient::on_frame(const can::Frame& f, std::int64_t now_ns, can::Frame& next) noexcept {
-  if (state_ != State::kBusy || f.id != response_id() || f.len < 8) return false;
+  if (state_ != State::kBusy || f.id != response_id() || f.len != 8) return false;
   const std::uint8_t cmd = f.data[0];
   const std::uint8_t scs = cmd >> 5;
   if (scs == kScsAbort) {

@@ -107,6 +107,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   start.data[0] = 0x01;
   start.data[1] = kDriveId;
   p.device.on_frame(start, now);
+  Frame boot;  // its boot-up came before the master listened (the master's NMT reset asks again)
+  while (p.device.pop(boot)) {
+  }
   p.master.start(now);
   p.exchange(now);
 

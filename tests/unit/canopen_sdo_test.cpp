@@ -111,6 +111,17 @@ TEST_F(canopen_sdo_server, ExpeditedDownloadOfU16To1017) {
   EXPECT_EQ(od.value<std::uint16_t>(0x1017, 0), 1000);
 }
 
+// CiA 301: an SDO frame has 8 data bytes. A shorter one, or a length beyond classical CAN's 8
+// (found by fuzz_canopen), is not an SDO request: no answer, nothing changes.
+TEST_F(canopen_sdo_server, AFrameOfAnyLengthButEightIsNoRequest) {
+  for (std::uint8_t len : {0, 7, 9, 15}) {
+    can::Frame f = frame(0x601, {0x40, 0x00, 0x10, 0x00, 0, 0, 0, 0});
+    f.len = len;
+    can::Frame out;
+    EXPECT_FALSE(server.on_frame(f, 0, out)) << int{len};
+  }
+}
+
 TEST_F(canopen_sdo_server, ExpeditedDownloadWithoutSizeTakesTheObjectsSize) {
   EXPECT_EQ(ask({0x22, 0x17, 0x10, 0x00, 0xD0, 0x07, 0x00, 0x00}),
             (Bytes{0x60, 0x17, 0x10, 0x00, 0x00, 0x00, 0x00, 0x00}));

@@ -200,10 +200,12 @@ int run(const Options& o) {
   }
   sd.stopping(stopped_by);
   const std::int64_t stop_begin = rt::monotonic_ns();
+  std::uint64_t stop_cycles = 0;  // SYNC and RPDOs with torque 0 until the drives are disabled
   if (master.phase() != canopen::MasterPhase::kIdle && !master.stopped()) {
     node.begin_stop(stop_begin);
     // Bounded: each drive state has its state-step timeout inside the master (then kFailed).
     for (int k = 0; k < 500 && !master.stopped() && !master.failed(); ++k) {
+      ++stop_cycles;
       timer.finish_cycle();
       timer.wait();
       const std::int64_t woke = rt::monotonic_ns();
@@ -239,6 +241,9 @@ int run(const Options& o) {
   j["startup_s"] = static_cast<double>(startup_end - startup_begin) * 1e-9;
   j["startup_cycles"] = startup_cycles;
   j["stop_s"] = static_cast<double>(rt::monotonic_ns() - stop_begin) * 1e-9;
+  j["stop_cycles"] = stop_cycles;
+  j["syncs_sent"] = ns.syncs_sent;
+  j["rpdos_sent"] = ns.rpdos_sent;
   j["stopped_clean"] = stopped_clean;
   j["startup_error"] =
       master.failed() ? nlohmann::json(canopen::describe(master.error())) : nlohmann::json(nullptr);

@@ -26,7 +26,13 @@ void ControllerNode::start(std::int64_t now_ns) noexcept {
 void ControllerNode::flush() noexcept {
   can::Frame f;
   while (master_.pop_frame(f)) {
-    if (bus_.send(f) != can::SendStatus::kOk) ++stats_.send_failures;
+    if (bus_.send(f) != can::SendStatus::kOk) {
+      ++stats_.send_failures;
+    } else if (f.id == 0x080) {
+      ++stats_.syncs_sent;
+    } else if (f.id > 0x200 && f.id < 0x280) {
+      ++stats_.rpdos_sent;
+    }
   }
 }
 

@@ -27,8 +27,9 @@ void validate(const EmulatorConfig& c) {
 EmulatorCore::EmulatorCore(const EmulatorConfig& c)
     : c_(c),
       plant_(c.inertia_kgm2, c.viscous_friction_nms, c.substep_s, c.initial_speed_radps,
-             c.initial_torque_nm),
+             c.initial_torque_nm - c.initial_generator_torque_nm),
       drive_(c.initial_torque_nm),
+      generator_(c.initial_generator_torque_nm),
       rng_(c.faults.seed),
       applied_delay_(1e-5, 200000) {  // 10 us bins up to 2 s
   validate(c);
@@ -74,11 +75,11 @@ void EmulatorCore::on_actuated(double drive_nm, double generator_nm, unsigned ma
     ++stats_.commands_late;
     at = t;
   }
-  applied_delay_.record(at - cycle_sync);
   if (count_ == kMaxPending) {
     ++stats_.commands_dropped;
     return;
   }
+  applied_delay_.record(at - cycle_sync);
   std::size_t i = count_;
   while (i > 0 && pending_[i - 1].time > at) {  // equal times keep their order
     pending_[i] = pending_[i - 1];

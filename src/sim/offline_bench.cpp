@@ -31,6 +31,7 @@ OperatingPoint initial_operating_point(const BenchConfig& b) {
     const double v0 = wind.speed(0.0);
     op.speed_radps = b.initial_speed_radps.value_or(turbine.optimal_shaft_speed(v0));
     op.delta_torque_nm = turbine.delta_torque(v0, op.speed_radps, 0.0);
+    op.generator_nm = turbine.generator_torque_bench(op.speed_radps, 0.0);
   } else {
     op.speed_radps = b.initial_speed_radps.value_or(0.0);
     op.delta_torque_nm = cc.sine_offset_nm;  // Delta T(0)
@@ -44,9 +45,13 @@ emulator::EmulatorConfig emulator_config(const BenchConfig& b, const OperatingPo
   emulator::EmulatorConfig e = b.emulator;
   e.period_s = b.controller.design.period_s;
   e.initial_speed_radps = op.speed_radps;
-  // The ideal bus: the steady state's command held before t = 0. CANopen: no torque before the
-  // drives are enabled and their first target takes effect.
-  e.initial_torque_nm = b.canopen_bus ? 0.0 : op.command_nm;
+  // The ideal bus: the steady state's command held before t = 0 (net u: the drive u + T_g against
+  // the generator's T_g when there is one). CANopen: no torque before the drives are enabled and
+  // their first target takes effect (a measured generator's own controller brakes from the
+  // start).
+  const bool generator = b.can.generator_mode != bench::GeneratorMode::kNone;
+  e.initial_torque_nm = b.canopen_bus ? 0.0 : op.command_nm + (generator ? op.generator_nm : 0.0);
+  e.initial_generator_torque_nm = b.canopen_bus || !generator ? 0.0 : op.generator_nm;
   return e;
 }
 

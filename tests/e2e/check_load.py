@@ -73,7 +73,10 @@ def figures(out):
         "send_buffer_full": ctl["bus"]["send_buffer_full"],
         "rx_overflow_drops": ctl["bus"]["rx_overflow_drops"],
         "emulator_syncs": emu["syncs"],
-        "emulator_commands": emu["commands"],
+        "emulator_rpdos": emu["rpdos"],
+        "syncs_sent": ctl["syncs_sent"],
+        "rpdos_sent": ctl["rpdos_sent"],
+        "cycles_run": ctl["startup_cycles"] + ctl["cycles"] + ctl["stop_cycles"],
         "telemetry_dropped": ctl["telemetry_dropped"],
         "telemetry_rows": rows,
         "wakeup_latency_us": ctl["wakeup_latency_us"],
@@ -115,11 +118,14 @@ def check(out, kernel, max_miss):
     expect(f["telemetry_rows"] + f["telemetry_dropped"] == n,
            f"telemetry rows + dropped = cycles ({f['telemetry_rows']} + {f['telemetry_dropped']} "
            f"= {n})")
-    # The controller's stop sends one more SYNC and command.
-    expect(f["emulator_syncs"] == n + 1 and f["emulator_commands"] == n + 1
-           and f["rx_overflow_drops"] == 0,
+    # A SYNC every cycle, the start-up's and the stop's included, and an RPDO1 to each of the two
+    # drives (but in the stop's last cycle, which ends with NMT pre-operational instead).
+    s, r = f["syncs_sent"], f["rpdos_sent"]
+    expect(s == f["cycles_run"] and 2 * s - 2 <= r <= 2 * s, f"the controller sent a SYNC every "
+           f"cycle ({s} for {f['cycles_run']}) and {r} RPDOs")
+    expect(f["emulator_syncs"] == s and f["emulator_rpdos"] == r and f["rx_overflow_drops"] == 0,
            f"no frame of the pair lost (emulator saw {f['emulator_syncs']} SYNCs and "
-           f"{f['emulator_commands']} commands for {n} cycles; controller socket overflow drops "
+           f"{f['emulator_rpdos']} RPDOs of {s} and {r} sent; controller socket overflow drops "
            f"{f['rx_overflow_drops']})")
     expect("max" in ct and ct["samples"] > 0, "cyclictest ran alongside")
     if not f["load"]:

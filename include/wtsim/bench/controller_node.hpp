@@ -58,6 +58,8 @@ struct ControllerNodeStats {
   std::uint64_t frames_rejected = 0;       // received frames the master does not use
   std::uint64_t targets_clamped = 0;       // torques beyond a drive's max (or its int16)
   std::uint64_t drive_limited_cycles = 0;  // fresh feedbacks with a drive limiting (bit 11)
+  std::uint64_t syncs_sent = 0;            // SYNC frames the bus took
+  std::uint64_t rpdos_sent = 0;            // RPDO1 frames the bus took, all nodes
 };
 
 class ControllerNode {

@@ -52,6 +52,7 @@ struct EmulatorConfig {
   double substep_s = 1e-3;
   double initial_speed_radps = 0.0;
   double initial_torque_nm = 0.0;  // the drive motor's, held until the first actuation acts
+  double initial_generator_torque_nm = 0.0;  // the generator's (a load), likewise
   // The drives fault (CiA 402 fault, EMCY 0x8250 RPDO timeout) when no RPDO came for this many
   // periods while they made torque (bench::EmulatorNode); 0: no watchdog.
   int watchdog_cycles = 5;
@@ -118,7 +119,7 @@ class EmulatorCore {
   EmulatorConfig c_;
   model::ContinuousPlant plant_;
   double drive_;
-  double generator_ = 0.0;
+  double generator_;
   std::array<Pending, kMaxPending> pending_{};
   std::size_t count_ = 0;
   double last_sync_t_ = 0.0, previous_sync_t_ = 0.0;

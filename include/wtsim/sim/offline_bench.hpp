@@ -60,6 +60,7 @@ struct OperatingPoint {
   double speed_radps = 0.0;
   double delta_torque_nm = 0.0;
   double command_nm = 0.0;
+  double generator_nm = 0.0;  // the generator law's torque there (0 for torque_sine)
 };
 OperatingPoint initial_operating_point(const BenchConfig& b);
 // The emulator's configuration for b, starting at op: shaft speed and held net torque.

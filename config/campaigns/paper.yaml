@@ -12,6 +12,15 @@ groups:
     matrix:
       compensation.multiple: [2.5, 10]
       compensation.strategy: [corrector, suppressor]
+  - name: bus
+    description: the suppressor at M = 10 through the CANopen wire (per-thousand torque of the
+      shipped drive files' 100 N m, velocity in 0.001 min^-1) against the ideal bus
+    set:
+      duration_s: 300
+      compensation.multiple: 10
+      compensation.strategy: suppressor
+    matrix:
+      bench.bus: [canopen, ideal]
   - name: conventional
     set:
       duration_s: 60
@@ -21,7 +30,7 @@ groups:
   - name: fig4
     set:
       duration_s: 60
-      bench.bus: ideal         # the algorithm alone, without the CAN codec's quantization
+      bench.bus: ideal         # the algorithm alone, without the CANopen wire's quantisation
       input: {type: torque_sine, frequency_hz: 1.0, amplitude_nm: 1.0}
       protection.underspeed_radps: -20   # the linear test runs about standstill
     matrix:

@@ -74,13 +74,15 @@ Pdo::Pdo(ObjectDictionary& od, PdoDirection dir, const PdoConfig& c)
       throw std::invalid_argument(name + ": the predefined connection set has PDOs 1..4 only");
     const std::uint32_t base =
         (dir == PdoDirection::kTransmit ? 0x180u : 0x200u) + 0x100u * (c.number - 1u);
-    cob.default_value = base | invalid_bit;
+    // A TPDO's bit 30 set: no remote request (RTR) on it, as this device answers none.
+    const std::uint32_t no_rtr = dir == PdoDirection::kTransmit ? kPdoNoRtr : 0u;
+    cob.default_value = base | invalid_bit | no_rtr;
     cob.node_id_relative = true;
   } else {
     if (c.cob_id & ~0x7FFu) throw std::invalid_argument(name + ": COB-ID must be an 11-bit id");
     if (c.valid && restricted(c.cob_id))
       throw std::invalid_argument(name + ": COB-ID is a restricted one (CiA 301 §7.3.5)");
-    cob.default_value = c.cob_id | invalid_bit;
+    cob.default_value = c.cob_id | invalid_bit | (dir == PdoDirection::kTransmit ? kPdoNoRtr : 0u);
   }
   EntrySpec type;
   type.subindex = 2;

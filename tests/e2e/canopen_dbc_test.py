@@ -163,7 +163,7 @@ class Eds(unittest.TestCase):
         self.assertEqual(e[(0x1018, 0)]["DataType"], 0x0005)
         self.assertEqual(e[(0x6040, 0)]["AccessType"], "rww")
         self.assertTrue(e[(0x6041, 0)]["PDOMapping"])
-        self.assertEqual(co.default_value(e[(0x1800, 1)], 2), 0x182)
+        self.assertEqual(co.default_value(e[(0x1800, 1)], 2), 0x40000182)  # bit 30: no RTR
         self.assertEqual(co.default_value(e[(0x1008, 0)]), "wtsim emulated drive")
         self.assertEqual(co.default_value(e[(0x605A, 0)]), 2)
         self.assertEqual(e[(0x1A00, 2)]["ObjectName"], "TPDO mapping parameter")

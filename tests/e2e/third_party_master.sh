@@ -9,7 +9,7 @@
 #   3. SDO download 0x6060 = 10 (CST)
 #   4. TPDO1 remapped by CiA 301's sequence: 0x1800:01 bit 31 set, 0x1800:02 = 1, 0x1A00:00 = 0,
 #      0x1A00:01 = 0x60410010 (statusword), 0x1A00:02 = 0x606C0020 (velocity actual),
-#      0x1A00:00 = 2, 0x1800:01 = $NODEID+0x180 (the EDS's COB-ID, bit 31 clear); read back
+#      0x1A00:00 = 2, 0x1800:01 = $NODEID+0x40000180 (the EDS's COB-ID, bit 31 clear); read back
 #   5. NMT start, then cycles (RPDO1 201#<controlword LE16><target torque LE16>, then SYNC):
 #      0x0000, 0x0006, 0x0007, 0x000F with target 0; 0x000F with target +100 per thousand
 #      (10 N m: rated 100 N m) for about 2 s; target 0; 0x0007, 0x0006; NMT enter pre-operational
@@ -118,13 +118,13 @@ sdo mode_cst 2F6060000A000000              # 0x6060 = 10
 sdo mode_display 4061600000000000          # 0x6061
 
 # TPDO1 remapped (pre-operational), CiA 301's sequence.
-sdo tpdo1_invalid 2300180181010080         # 0x1800:01 = 0x80000181 (bit 31: not valid)
+sdo tpdo1_invalid 23001801810100C0         # 0x1800:01 = 0xC0000181 (bit 31: not valid)
 sdo tpdo1_type 2F00180201000000            # 0x1800:02 = 1 (synchronous, every SYNC)
 sdo tpdo1_map_clear 2F001A0000000000       # 0x1A00:00 = 0
 sdo tpdo1_map_1 23001A0110004160           # 0x1A00:01 = 0x60410010 statusword
 sdo tpdo1_map_2 23001A0220006C60           # 0x1A00:02 = 0x606C0020 velocity actual value
 sdo tpdo1_map_count_2 2F001A0002000000     # 0x1A00:00 = 2
-sdo tpdo1_valid 2300180181010000           # 0x1800:01 = 0x00000181 ($NODEID+0x180)
+sdo tpdo1_valid 2300180181010040           # 0x1800:01 = 0x40000181 ($NODEID+0x40000180)
 # Read back.
 sdo tpdo1_map_count_rb 40001A0000000000
 sdo tpdo1_map_1_rb 40001A0100000000

@@ -927,7 +927,7 @@ TEST_F(DriveDeviceTest, WritesAnEdsThatDescribesItsPdosAndMappableObjects) {
   EXPECT_EQ(ini["60A9"]["DefaultValue"], "0xFDB44700");
   EXPECT_EQ(ini["6076"]["DefaultValue"], "0x4E20");
   EXPECT_EQ(ini["1400sub1"]["DefaultValue"], "$NODEID+0x200");
-  EXPECT_EQ(ini["1800sub1"]["DefaultValue"], "$NODEID+0x180");
+  EXPECT_EQ(ini["1800sub1"]["DefaultValue"], "$NODEID+0x40000180");
   EXPECT_EQ(ini["1A00"]["SubNumber"], "9");
   EXPECT_EQ(ini["1A00sub0"]["DefaultValue"], "0x3");
   EXPECT_EQ(ini["1A00sub1"]["DefaultValue"], "0x60410010");

@@ -297,8 +297,8 @@ TEST(canopen_eds, EveryEntryWithItsTypeAccessMappingAndTheDevicesDefault) {
 TEST(canopen_eds, NodeRelativeDefaultsAndLimits) {
   Drive d;
   const Ini ini = parse_ini(write_eds(d.od, info()));
-  EXPECT_EQ(ini.at("1800sub1", "DefaultValue"), "$NODEID+0x180");
-  EXPECT_EQ(ini.at("1801sub1", "DefaultValue"), "$NODEID+0x80000280");  // TPDO2 not valid
+  EXPECT_EQ(ini.at("1800sub1", "DefaultValue"), "$NODEID+0x40000180");
+  EXPECT_EQ(ini.at("1801sub1", "DefaultValue"), "$NODEID+0xC0000280");  // TPDO2 not valid
   EXPECT_EQ(ini.at("1400sub1", "DefaultValue"), "$NODEID+0x200");
   EXPECT_EQ(ini.at("1A00sub0", "AccessType"), "rw");
   EXPECT_EQ(ini.at("1A00sub0", "DefaultValue"), "0x3");

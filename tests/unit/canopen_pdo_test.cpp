@@ -101,7 +101,7 @@ Bytes abort_of(std::uint16_t index, std::uint8_t sub, std::uint32_t code) {
 TEST_F(canopen_pdo, RecordsInTheDictionary) {
   EXPECT_EQ(od.find_object(0x1800)->type, ObjectType::kRecord);
   EXPECT_EQ(od.value<std::uint8_t>(0x1800, 0), 2);
-  EXPECT_EQ(od.value<std::uint32_t>(0x1800, 1), 0x181u);  // predefined: 0x180 + node id
+  EXPECT_EQ(od.value<std::uint32_t>(0x1800, 1), 0x40000181u);  // 0x180 + node id, bit 30: no RTR
   EXPECT_EQ(od.value<std::uint8_t>(0x1800, 2), 1);
   EXPECT_EQ(od.value<std::uint32_t>(0x1400, 1), 0x201u);
   EXPECT_EQ(od.value<std::uint8_t>(0x1400, 2), 255);
@@ -121,7 +121,7 @@ TEST_F(canopen_pdo, RecordsInTheDictionary) {
   t2.number = 2;
   t2.valid = false;
   Tpdo tpdo2(od, t2);
-  EXPECT_EQ(od.value<std::uint32_t>(0x1801, 1), 0x80000281u);
+  EXPECT_EQ(od.value<std::uint32_t>(0x1801, 1), 0xC0000281u);
   EXPECT_FALSE(tpdo2.valid());
   PdoConfig r3;
   r3.number = 3;

@@ -632,7 +632,7 @@ TEST(CanopenPublishedEds, IsAValidEdsByCia306) {
   EXPECT_EQ(eds.ini.at("FILEINFO").at("FILENAME"), "wtsim-drive.eds");
   // CiA 402 in the device type's low word, the default PDO mapping of the session.
   EXPECT_EQ(eds_number(eds.entries.at({0x1000, 0}).default_text, 1) & 0xFFFF, 402);
-  EXPECT_EQ(eds_number(eds.entries.at({0x1800, 1}).default_text, 1), 0x181);
+  EXPECT_EQ(eds_number(eds.entries.at({0x1800, 1}).default_text, 1), 0x40000181);  // bit 30: no RTR
   EXPECT_EQ(eds_number(eds.entries.at({0x1400, 1}).default_text, 2), 0x202);
   EXPECT_EQ(eds_number(eds.entries.at({0x1014, 0}).default_text, 2), 0x082);
   EXPECT_EQ(eds_number(eds.entries.at({0x1A00, 1}).default_text, 1), 0x60410010);

@@ -4,7 +4,8 @@
 //
 //   communication  RPDOn 0x1400 + n - 1, TPDOn 0x1800 + n - 1 (RECORD, sub0 = 2)
 //     sub1 COB-ID (u32 rw): bits 0..10 the CAN id; bit 31 set = the PDO is not valid; bit 30
-//          (RTR) is ignored; bit 29 (29-bit id) is refused (0x06090030). While the PDO is valid,
+//          (1: no RTR allowed; a TPDO's default has it set, as remote frames are never
+//          answered) is ignored on writes; bit 29 (29-bit id) is refused (0x06090030). While the PDO is valid,
 //          bits 0..29 may not change (0x06090030); a valid COB-ID must not be a restricted one
 //          (CiA 301 §7.3.5: 0x000..0x07F, 0x101..0x180, 0x581..0x5FF, 0x601..0x67F,
 //          0x6E0..0x6FF, 0x701..0x7FF) (0x06090030).
@@ -56,6 +57,7 @@ namespace wtsim::canopen {
 enum class PdoDirection : std::uint8_t { kReceive, kTransmit };
 
 inline constexpr std::uint32_t kPdoNotValid = 0x80000000u;  // COB-ID bit 31
+inline constexpr std::uint32_t kPdoNoRtr = 0x40000000u;     // COB-ID bit 30: no RTR allowed
 inline constexpr std::uint8_t kPdoMaxEntries = 8;
 
 // A mapping entry: (index << 16) | (subindex << 8) | length in bits.

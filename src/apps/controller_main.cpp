@@ -122,14 +122,18 @@ int run(const Options& o) {
   rt::PeriodicTimer timer(period_ns);
   timer.start(rt::monotonic_ns() + period_ns);
   std::uint64_t startup_cycles = 0;  // from NMT start to Operation enabled (RPDOs with torque 0)
-  while (!master.failed() && !master.ready() && !apps::g_stop.load(std::memory_order_relaxed)) {
-    ++startup_cycles;
+  // One cycle of the start-up or the stop: SYNC, the TPDOs, the master's RPDOs with torque 0.
+  auto zero_torque_cycle = [&] {
     timer.wait();
     const std::int64_t woke = rt::monotonic_ns();
     node.begin_cycle(woke);
     node.receive(woke + timeout_ns, clock);
     node.finish_startup_cycle(rt::monotonic_ns());
     log_events();
+  };
+  while (!master.failed() && !master.ready() && !apps::g_stop.load(std::memory_order_relaxed)) {
+    ++startup_cycles;
+    zero_torque_cycle();
     timer.finish_cycle();
   }
   const std::int64_t startup_end = rt::monotonic_ns();
@@ -207,12 +211,7 @@ int run(const Options& o) {
     for (int k = 0; k < 500 && !master.stopped() && !master.failed(); ++k) {
       ++stop_cycles;
       timer.finish_cycle();
-      timer.wait();
-      const std::int64_t woke = rt::monotonic_ns();
-      node.begin_cycle(woke);
-      node.receive(woke + timeout_ns, clock);
-      node.finish_startup_cycle(rt::monotonic_ns());
-      log_events();
+      zero_torque_cycle();
     }
   }
   const bool stopped_clean = master.stopped();

@@ -53,13 +53,12 @@ canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t
   const canopen::NodePlan& p = n.plan;
   canopen::DriveDeviceConfig c;
   c.node_id = p.node_id;
-  const double e = std::log10(p.units.velocity_unit_rpm);
-  const double er = std::round(e);
-  if (std::abs(e - er) > 1e-9 || er < -6 || er > 3) {
+  const std::optional<std::int8_t> e = canopen::velocity_unit_exponent(p.units.velocity_unit_rpm);
+  if (!e) {
     throw std::invalid_argument("velocity_unit_rpm " + std::to_string(p.units.velocity_unit_rpm) +
                                 ": the emulated drive needs a power of ten from 1e-6 to 1000");
   }
-  c.velocity_exponent = static_cast<std::int8_t>(er);
+  c.velocity_exponent = *e;
   c.rated_torque_mnm = p.units.rated_torque_mnm();
   c.max_torque_permille = static_cast<std::uint16_t>(p.units.max_torque_permille);
   if (torque_limit_nm) {

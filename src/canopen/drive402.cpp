@@ -1,5 +1,7 @@
 #include "wtsim/canopen/drive402.hpp"
 
+#include <cmath>
+
 #include <stdexcept>
 #include <string>
 
@@ -31,6 +33,13 @@ bool cyclic_mode(std::int8_t m) noexcept {
 }
 
 }  // namespace
+
+std::optional<std::int8_t> velocity_unit_exponent(double rpm) noexcept {
+  const double e = std::log10(rpm);
+  const double er = std::round(e);
+  if (!std::isfinite(e) || std::abs(e - er) > 1e-9 || er < -6 || er > 3) return std::nullopt;
+  return static_cast<std::int8_t>(er);
+}
 
 const char* to_string(DriveState s) noexcept {
   switch (s) {

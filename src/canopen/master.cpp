@@ -112,12 +112,10 @@ std::uint32_t DriveUnits::rated_torque_mnm() const noexcept {
 // ---- validation ----
 
 namespace {
-// 0x60A9 for a velocity unit of 10^e min^-1; 0 when it is not such a power of ten.
+// 0x60A9 for the unit; 0 when it is no power of ten.
 std::uint32_t velocity_unit_object(double rpm) {
-  const double e = std::log10(rpm);
-  const double er = std::round(e);
-  if (!std::isfinite(e) || std::abs(e - er) > 1e-9 || er < -6 || er > 3) return 0;
-  return std::uint32_t{static_cast<std::uint8_t>(static_cast<std::int8_t>(er))} << 24 | 0x00B44700u;
+  const std::optional<std::int8_t> e = velocity_unit_exponent(rpm);
+  return e ? si_unit_velocity_rpm(*e) : 0u;
 }
 }  // namespace
 

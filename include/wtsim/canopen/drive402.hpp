@@ -88,6 +88,16 @@ enum class DriveState : std::uint8_t {
 };
 const char* to_string(DriveState s) noexcept;
 
+// 0x60A9 for a velocity unit of 10^exponent min^-1 (CiA 402: prefix i8 in bits 24..31,
+// numerator 0xB4 "revolution" in bits 16..23, denominator 0x47 "minute" in bits 8..15).
+// Real-time safe.
+constexpr std::uint32_t si_unit_velocity_rpm(std::int8_t exponent) noexcept {
+  return std::uint32_t{static_cast<std::uint8_t>(exponent)} << 24 | 0x00B44700u;
+}
+// The exponent e of a velocity unit of 10^e min^-1, -6..3; nullopt when `rpm` is no such power
+// of ten. Real-time safe.
+std::optional<std::int8_t> velocity_unit_exponent(double rpm) noexcept;
+
 // Controlword values of the commands (bits 4..15 zero).
 namespace controlword {
 inline constexpr std::uint16_t kShutdown = 0x0006;

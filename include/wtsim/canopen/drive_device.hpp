@@ -157,13 +157,6 @@
 
 namespace wtsim::canopen {
 
-// 0x60A9 for a velocity unit of 10^exponent min^-1 (CiA 402: prefix i8 in bits 24..31,
-// numerator 0xB4 "revolution" in bits 16..23, denominator 0x47 "minute" in bits 8..15).
-// Real-time safe.
-constexpr std::uint32_t si_unit_velocity_rpm(std::int8_t exponent) noexcept {
-  return std::uint32_t{static_cast<std::uint8_t>(exponent)} << 24 | 0x00B44700u;
-}
-
 struct DriveDeviceConfig {
   std::uint8_t node_id = 1;  // 1..127
   // 0x1000 (the low 16 bits must be 402 = 0x0192), 0x1018, 0x1008.

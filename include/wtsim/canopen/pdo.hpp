@@ -5,9 +5,9 @@
 //   communication  RPDOn 0x1400 + n - 1, TPDOn 0x1800 + n - 1 (RECORD, sub0 = 2)
 //     sub1 COB-ID (u32 rw): bits 0..10 the CAN id; bit 31 set = the PDO is not valid; bit 30
 //          (1: no RTR allowed; a TPDO's default has it set, as remote frames are never
-//          answered) is ignored on writes; bit 29 (29-bit id) is refused (0x06090030). While the PDO is valid,
-//          bits 0..29 may not change (0x06090030); a valid COB-ID must not be a restricted one
-//          (CiA 301 §7.3.5: 0x000..0x07F, 0x101..0x180, 0x581..0x5FF, 0x601..0x67F,
+//          answered) is ignored on writes; bit 29 (29-bit id) is refused (0x06090030). While the
+//          PDO is valid, bits 0..29 may not change (0x06090030); a valid COB-ID must not be a
+//          restricted one (CiA 301 §7.3.5: 0x000..0x07F, 0x101..0x180, 0x581..0x5FF, 0x601..0x67F,
 //          0x6E0..0x6FF, 0x701..0x7FF) (0x06090030).
 //     sub2 transmission type (u8 rw): 1..240 synchronous, every n-th SYNC; 254/255 event-driven
 //          (the application decides when: it calls pack()). 0 (acyclic synchronous) and 241..253

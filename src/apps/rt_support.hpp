@@ -65,9 +65,9 @@ struct LogEvent {
     kCanopen,  // a CANopen master event: node, code (the MasterEventKind), value (EMCY code)
     kNote
   };
-  Kind kind;
-  std::uint64_t cycle;
-  double value;
+  Kind kind = kNote;
+  std::uint64_t cycle = 0;
+  double value = 0.0;
   std::uint8_t node = 0;
   std::uint8_t code = 0;
 };

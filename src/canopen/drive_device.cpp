@@ -517,7 +517,13 @@ void DriveDevice::poll(std::int64_t now_ns) noexcept {
   while (consumer_.poll(now_ns, e)) {
     if (!e.has(HeartbeatEvent::kLost)) continue;
     ++counters_.heartbeat_losses;
-    raise_fault(emcy_code::kHeartbeatError, now_ns);
+    if (drive_.torque_mode() != TorqueMode::kOff) {
+      raise_fault(emcy_code::kHeartbeatError, now_ns);  // the power stage is on: fault reaction
+    } else {
+      // Nothing to stop: the loss is reported (EMCY, generic + communication error register
+      // bits) and the drive stays in its state, ready for the next master.
+      send_emcy(emcy_code::kHeartbeatError, static_cast<std::uint8_t>(error_register_ | 0x11u), {});
+    }
   }
   update(now_ns);
 }

@@ -263,7 +263,11 @@ def main():
            f"SIGTERM: torque 0, then disable operation (0x0007) and shutdown (0x0006): "
            f"last controlwords {[hex(c) for c in cws[-4:]]}")
     nmt = [d for _, f, d in f3 if f == 0x000]
-    expect(nmt and nmt[-1][0] == 0x80, "SIGTERM: NMT enter pre-operational at the end")
+    expect(0x80 in [d[0] for d in nmt], "SIGTERM: NMT enter pre-operational at the end")
+    again = load(os.path.join(t, "again.json"))
+    expect(rc(os.path.join(t, "again.rc")) == 0 and again["stopped_by"] == "duration",
+           f"SIGTERM: a second controller starts the same drives again without a fault reset "
+           f"(stopped by {again['stopped_by']}, start-up {again['startup_s']:.3f} s)")
 
     # ---- scene 4: link down ----
     c4 = load(os.path.join(out, "link", "controller.json"))

@@ -81,6 +81,12 @@ wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \
 ctl=$!
 sleep 4
 kill -TERM $ctl; wait $ctl; echo $? > $o/term_controller/controller.rc
+sleep 0.5
+# The drives were left ready (switched on, not enabled); their consumers saw the controller's
+# heartbeat stop, which faults no drive whose power stage is off: a second start needs no reset.
+wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 2 \
+  --summary-json $o/term_controller/again.json > /dev/null 2>&1
+echo $? > $o/term_controller/again.rc
 sleep 0.3
 kill $dump; kill -TERM $emu; wait $emu 2>/dev/null; wait $dump 2>/dev/null
 

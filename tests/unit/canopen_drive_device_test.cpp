@@ -497,6 +497,31 @@ TEST_F(DriveDeviceTest, MasterHeartbeatLossFaultsTheDriveWithEmcy8130) {
   EXPECT_EQ(dev->nmt_state(), NmtState::kOperational);  // simplified 0x1029: fault only
 }
 
+// With the power stage off (a master that made its clean stop: Ready to switch on) the loss is
+// reported by EMCY 0x8130 and the drive keeps its state for the next master.
+TEST_F(DriveDeviceTest, MasterHeartbeatLossWithThePowerStageOffIsOnlyReported) {
+  power_on();
+  sdo_ok({0x23, 0x16, 0x10, 0x01, 0x64, 0x00, 0x10, 0x00});  // 0x1016:01 node 0x10, 100 ms
+  enable(0);
+  rpdo1(0x07, 0);  // disable operation, then shutdown: the clean stop
+  ASSERT_EQ(sync_statusword(), 0x0233);
+  rpdo1(0x06, 0);
+  ASSERT_EQ(sync_statusword(), 0x0231);
+  t = 1000 * kMs;
+  EXPECT_TRUE(send(0x710, {0x05}).empty());
+  drain();
+  dev->poll(t + 50 * kMs);
+  drain();
+  EXPECT_EQ(dev->torque_mode(), TorqueMode::kOff);
+  const DriveState before = dev->drive_state();
+  dev->poll(t + 101 * kMs);
+  const std::vector<Sent> out = drain();  // its own heartbeat (0x701), and the EMCY
+  EXPECT_EQ(std::count(out.begin(), out.end(), Sent{0x081, {0x30, 0x81, 0x11, 0, 0, 0, 0, 0}}), 1);
+  EXPECT_EQ(dev->drive_state(), before);
+  EXPECT_EQ(dev->error_code(), 0);
+  EXPECT_EQ(dev->counters().heartbeat_losses, 1u);
+}
+
 TEST_F(DriveDeviceTest, LeavingOperationalWithTorqueOnFaultsTheDrive) {
   power_on();
   enable(0);

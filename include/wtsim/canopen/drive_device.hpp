@@ -95,7 +95,10 @@
 //   local_command()) clears 0x603F and 0x1001 and sends the EMCY "error reset" (code 0x0000,
 //   register 0).
 //   Raised by the device itself:
-//     - heartbeat consumer (0x1016): a monitored node's heartbeat lost → 0x8130;
+//     - heartbeat consumer (0x1016): a monitored node's heartbeat lost while the power stage is on
+//       (Operation enabled, or Quick stop active) → 0x8130; with the power stage off only the
+//       EMCY 0x8130 is sent (error register 0x11), the drive keeps its state (a controller that
+//       made its clean stop and went away leaves the drive ready for the next one);
 //     - leaving NMT operational (stop, enter pre-operational, reset communication) while the
 //       power stage is on (Operation enabled or Quick stop active) → 0x8100 (config
 //       fault_on_leaving_operational).

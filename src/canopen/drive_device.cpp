@@ -45,10 +45,6 @@ constexpr std::uint16_t kEmcyPdoTooLong = 0x8220;   // PDO length exceeded
 
 constexpr std::uint32_t kSyncCobIdValue = 0x00000080u;
 
-// CiA 301 abort code: data cannot be transferred or stored to the application because of local
-// control.
-constexpr std::uint32_t kAbortLocalControl = 0x08000021u;
-
 constexpr std::uint16_t kSwRemote = 0x0200;  // statusword bit 9
 
 EntrySpec var(std::string name, DataType t, Access a, bool mappable, std::int64_t def = 0) {
@@ -240,7 +236,7 @@ DriveDevice::DriveDevice(const DriveDeviceConfig& c)
 std::uint32_t DriveDevice::on_controlword_write(void* self, const ObjectDictionary& /*od*/,
                                                 const WriteRequest& w) noexcept {
   auto& d = *static_cast<DriveDevice*>(self);
-  if (d.local_) return kAbortLocalControl;
+  if (d.local_) return abort_code::kLocalControl;
   (void)d.drive_.on_controlword(static_cast<std::uint16_t>(w.as_u32()));
   return abort_code::kNone;
 }
@@ -248,7 +244,7 @@ std::uint32_t DriveDevice::on_controlword_write(void* self, const ObjectDictiona
 std::uint32_t DriveDevice::on_target_write(void* self, const ObjectDictionary& /*od*/,
                                            const WriteRequest& /*w*/) noexcept {
   const auto& d = *static_cast<const DriveDevice*>(self);
-  return d.local_ ? kAbortLocalControl : abort_code::kNone;
+  return d.local_ ? abort_code::kLocalControl : abort_code::kNone;
 }
 
 std::uint32_t DriveDevice::on_mode_write(void* self, const ObjectDictionary& /*od*/,

@@ -135,6 +135,8 @@ const char* abort_text(std::uint32_t code) noexcept {
       return "General error";
     case 0x08000020:
       return "Data cannot be transferred or stored to the application";
+    case 0x08000021:
+      return "Data cannot be transferred or stored to the application because of local control";
     case 0x08000022:
       return "Data cannot be transferred or stored to the application because of the present "
              "device state";

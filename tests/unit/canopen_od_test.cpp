@@ -75,6 +75,8 @@ TEST(canopen_od_types, CarryTheirCiA301Codes) {
   EXPECT_STREQ(to_string(Access::kConst), "const");
   EXPECT_EQ(static_cast<int>(ObjectType::kRecord), 0x9);
   EXPECT_STREQ(abort_text(0x06090011), "Sub-index does not exist");
+  EXPECT_STREQ(abort_text(0x08000021),
+               "Data cannot be transferred or stored to the application because of local control");
 }
 
 TEST_F(canopen_od, EntriesAreSortedAndFound) {

@@ -58,6 +58,7 @@ inline constexpr std::uint32_t kValueHigh = 0x06090031;       // value written t
 inline constexpr std::uint32_t kValueLow = 0x06090032;        // value written too low
 inline constexpr std::uint32_t kGeneral = 0x08000000;         // general error
 inline constexpr std::uint32_t kCannotStore = 0x08000020;     // data cannot be stored
+inline constexpr std::uint32_t kLocalControl = 0x08000021;    // because of local control
 inline constexpr std::uint32_t kDeviceState = 0x08000022;     // not in the present device state
 }  // namespace abort_code
 

@@ -5,7 +5,8 @@
 #                model -> can (frames, transports) -> canopen -> bench
 #                         can -> socketcan (Linux)   canopen -> config (drive files)   rt
 #
-# (io, the atomic file writer, stands apart: campaign and apps use it.)
+# (io, the atomic file writer, stands apart: campaign and apps use it; so does ident, the plant
+# identification, on dsp only: apps feed it the telemetry they read.)
 
 # A layer's public headers are include/wtsim/<area>/; a target sees them through a directory of
 # its own in the build tree that holds only that area (a symbolic link), and the areas of the
@@ -28,6 +29,11 @@ wtsim_layer(wtsim_io io)
 add_library(wtsim_dsp STATIC dsp/transfer_function.cpp dsp/iir_filter.cpp)
 wtsim_layer(wtsim_dsp dsp)
 target_link_libraries(wtsim_dsp PUBLIC Eigen3::Eigen)
+
+# The plant's identification from a run's telemetry: least squares, Eigen through dsp; no file.
+add_library(wtsim_ident STATIC ident/identify.cpp)
+wtsim_layer(wtsim_ident ident)
+target_link_libraries(wtsim_ident PUBLIC wtsim_dsp)
 
 add_library(wtsim_model STATIC
   model/design.cpp model/plant.cpp model/aero.cpp model/turbine.cpp model/wind.cpp

@@ -33,9 +33,10 @@ add_executable(wtsim_unit_tests
   unit/canopen_master_test.cpp
   unit/canopen_published_eds_test.cpp
   unit/drive_file_test.cpp
+  unit/identify_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_socketcan wtsim_rt
+target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
                       wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
 gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
 

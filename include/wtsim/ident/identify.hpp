@@ -1,0 +1,186 @@
+#pragma once
+// Identification of the bench plant (k0, lambda0, J_s, b) from a run's telemetry, by least
+// squares over a bank of candidate delays. Pure: samples in, an estimate (or a refusal) out; no
+// clock, file or thread. Not real-time code (allocates).
+//
+// The model. The cycle timing of ../shared/design/theory.md: cycle k samples omega_k at t_k and
+// sends u_k; u_k acts from t_k + (k0 + lambda0) T on. Over [t_k, t_{k+1}) the shaft therefore
+// sees u_{k-k0-1} for lambda0 T, then u_{k-k0} (eq. 5; the u(k-k0-1), u(k-k0-2) are the
+// same taps for the backward increment omega_k - omega_{k-1}). With viscous friction,
+// J_s omega' = tau - b omega integrated exactly over the two pieces (phi_x = exp(-b x T / J_s)):
+//
+//   omega_{k+1} - omega_k = c0 u_{k-k0} + c1 u_{k-k0-1} + g omega_k                        (1)
+//   c0 = (1 - phi_{1-lambda0}) / b,  c1 = phi_{1-lambda0} (1 - phi_{lambda0}) / b,  g = phi_1 - 1
+//
+// exactly (b -> 0: c0 = (1 - lambda0) T/J_s, c1 = lambda0 T/J_s, g = 0, eq. 5). For each
+// candidate k0, (1) is linear in (c0, c1, g); its inverse, with s = c0 + c1, is
+//
+//   b = -g/s,   J_s = T g / (s log(1 + g)),   lambda0 = 1 - log(1 + g c0/s) / log(1 + g)     (2)
+//
+// (-> T/s and c1/s as g -> 0). Without the friction column (estimate_friction false) g = 0.
+//
+// The estimate. Every candidate k0 in [k0_min, k0_max] is fitted on one common set of rows (the
+// rows every candidate can use), the one with the least residual wins; k0_margin is the next
+// best's residual RMS over the winner's (>= 1 but for one delay in two forms, below). The winner is
+// then refitted on every row it can use. The physical parameters' covariance follows from the
+// coefficients' by the delta method through (2) (its Jacobian by central differences); the
+// intervals are Student-t, n - p degrees of freedom, two-sided (95 % by default): estimate +- t se.
+//
+// The coefficients' covariance. OLS: s^2 (X'X)^-1, s^2 = RSS/(n - p), right for a white equation
+// error. The bench's is not white: the wire's torque quantisation enters through both taps (an
+// MA(1), lag-1 correlation lambda0 (1 - lambda0) / ((1 - lambda0)^2 + lambda0^2), 0.36 at 0.7),
+// a speed sensor's noise (or the velocity unit's rounding) through the difference (MA(1), -0.5).
+// Along the slowly varying directions of the regressors (the inertia, the friction) OLS is then
+// too narrow by up to a factor 1.3 (quantisation) or too wide by up to 5 (sensor). So by default
+// the heteroscedasticity-and-autocorrelation-consistent (Newey-West) estimate, Bartlett weights
+// to lag L = floor(4 (n/100)^(2/9)) (7 at 1500 rows), over the row pairs l cycles apart in time:
+//   (X'X)^-1 S (X'X)^-1 n/(n - p),
+//   S = sum_{|l| <= L} (1 - |l|/(L + 1)) sum_k x_k e_k e_{k-l} x_{k-l}'
+// (Covariance::kOls keeps the plain one). See tests/unit/identify_test.cpp for the coverage.
+//
+// Closed loop. The equation error of (1) is what the regression does not see: the wire's torque
+// quantisation of u (unless the caller quantises u as the wire does), speed-sensor noise,
+// unmodelled torque. The regressors u_{k-k0}, u_{k-k0-1} were computed from speeds up to
+// omega_{k-k0}, before any of the errors of row k acted (k0 >= 1), so the feedback does not
+// correlate them with the error; and the error of an unquantised u is of the Berkson kind (the
+// plant sees u + q, q independent of u). Plain least squares is consistent in closed loop. The
+// friction column omega_k does see the sensor noise of omega_k (errors in variables): a bias of
+// -var(noise)/mean(omega^2) in g, negligible at any practical speed.
+//
+// Which rows. Row k (the increment omega_{k+1} - omega_k) for candidate d needs the cycles k-d-1
+// .. k+1 in the record (a missing cycle, e.g. a telemetry record lost, is a gap: never
+// interpolated), fresh feedback at k and k+1 (a held speed is the previous cycle's, so both
+// increments touching it go), the commands u_{k-d} and u_{k-d-1} not limited (the drive may clip
+// too) and no latched fault anywhere in k-d-1 .. k+1 (the fault ramp and the drives' own
+// reactions are not the commands). A command sent while the feedback was held is a valid
+// regressor: it was sent and applied as recorded.
+//
+// Refusals, numerically:
+//   too short:      fewer than min_rows + k0_max + 2 cycles in the record
+//   gaps / saturated / faulted:  fewer than min_rows usable rows (common to the candidates); the
+//                   reason is the largest cause (missing cycles and held feedback are gaps,
+//                   limited commands saturation, latched faults faulted)
+//   no excitation:  the command constant over the usable rows, or the column-scaled regressors'
+//                   condition number above max_condition for every candidate
+//   not determined: an estimate that is not a plant (s <= 0, 1 + g <= 0), or
+//                   k0: the likelihood ratio of the winner over the next best, (n/2) ln(RSS
+//                   ratio) = n ln(k0_margin), below ln(min_k0_likelihood_ratio), unless the two
+//                   describe the same delay (|(k0 + lambda) - (k0' + lambda')| <= 0.05 cycle:
+//                   (k0, ~0) and (k0 - 1, ~1) are one plant; the answer is then the form with
+//                   lambda in [-0.05, 0.95), and k0_margin may be just below 1);
+//                   lambda: the interval's half-width above max_lambda_half_width;
+//                   J_s: the interval's half-width above max_inertia_rel_half_width of it.
+//                   The estimate is still given.
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace wtsim::ident {
+
+// One control cycle as the telemetry records it.
+struct CycleSample {
+  double time_s = 0.0;
+  double speed_radps = 0.0;  // omega_k as the controller had it (the previous one when held)
+  double command_nm = 0.0;   // u_k: the net command sent, drive - generator torque
+  bool feedback_held = false;
+  bool limited = false;  // the command was limited (torque or rate)
+  bool faulted = false;  // a latched fault: ramping or stopped
+};
+
+// How the coefficients' covariance is estimated (see above).
+enum class Covariance : std::uint8_t { kOls, kNeweyWest };
+
+struct IdentifyOptions {
+  int k0_min = 1;
+  int k0_max = 8;
+  bool estimate_friction = true;
+  double confidence = 0.95;        // of the two-sided intervals
+  std::size_t min_rows = 200;      // usable rows (8 s at 40 ms)
+  double max_condition = 1e5;      // of the regressors with unit-norm columns
+  std::optional<double> period_s;  // default: the median time step
+  Covariance covariance = Covariance::kNeweyWest;
+  std::optional<int> hac_lag;  // Newey-West's L; default floor(4 (n/100)^(2/9))
+  // Determination (see above).
+  double min_k0_likelihood_ratio = 100.0;
+  double max_lambda_half_width = 0.05;
+  double max_inertia_rel_half_width = 0.05;
+};
+
+enum class Refusal : std::uint8_t {
+  kNone,
+  kBadInput,  // times not increasing or off the period grid, non-finite values, bad options
+  kTooShort,
+  kGaps,
+  kSaturated,
+  kFaulted,
+  kNoExcitation,
+  kNotDetermined,
+};
+// "none", "bad_input", "too_short", "gaps", "saturated", "faulted", "no_excitation",
+// "not_determined".
+std::string_view to_string(Refusal r);
+
+struct Interval {
+  double low = 0.0;
+  double high = 0.0;
+};
+
+// Rows left out of the common set, by their first cause in this order.
+struct Exclusions {
+  std::size_t gaps = 0;     // a cycle missing from the record
+  std::size_t faulted = 0;  // a latched fault
+  std::size_t limited = 0;  // a limited command
+  std::size_t held = 0;     // held feedback
+};
+
+struct Estimate {
+  int k0 = 0;
+  double lambda = 0.0;
+  double inertia_kgm2 = 0.0;
+  double viscous_friction_nms = 0.0;
+  Interval lambda_ci, inertia_ci, friction_ci;
+  double lambda_se = 0.0, inertia_se = 0.0, friction_se = 0.0;
+  double k0_margin = 0.0;                // next best's residual RMS / the winner's (common rows)
+  int k0_next = -1;                      // the next best candidate
+  double k0_log_likelihood_ratio = 0.0;  // n ln(k0_margin) over the common rows
+  double residual_rms = 0.0;             // of the speed increment, rad/s (the final fit)
+  double residual_torque_rms_nm = 0.0;   // the same as a torque: residual_rms J_s / T
+  std::size_t cycles = 0;                // rows of the final fit
+  std::size_t common_rows = 0;
+  std::size_t record_cycles = 0;  // cycles the record spans (period grid)
+  double period_s = 0.0;
+  double condition_number = 0.0;  // of the final fit's scaled regressors
+  double t_quantile = 0.0;        // Student-t, dof = cycles - parameters
+  Covariance covariance = Covariance::kNeweyWest;
+  int hac_lag = 0;                // Newey-West's L (as it would be, with OLS)
+  std::vector<double> rms_by_k0;  // residual RMS on the common rows, k0_min .. k0_max
+  // Coefficients of (1) and their covariance (row-major 3x3; g's row and column 0 without the
+  // friction column).
+  double c0 = 0.0, c1 = 0.0, g = 0.0;
+  std::vector<double> coefficient_covariance;
+};
+
+struct Result {
+  Refusal refusal = Refusal::kNone;
+  std::string reason;                // empty when accepted
+  std::optional<Estimate> estimate;  // also with kNotDetermined
+  Exclusions excluded;
+  bool ok() const { return refusal == Refusal::kNone; }
+};
+
+Result identify(std::span<const CycleSample> samples, const IdentifyOptions& options = {});
+
+// The period of a record: the median of its time steps (0 with fewer than 2 samples).
+double median_period(std::span<const CycleSample> samples);
+
+// Quantiles: the standard normal's (p in (0, 1)), and Student's t with dof degrees of freedom
+// (Cornish-Fisher expansion about the normal's; relative error below 1e-4 from dof = 10).
+double normal_quantile(double p);
+double student_t_quantile(double p, double dof);
+
+}  // namespace wtsim::ident

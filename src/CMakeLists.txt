@@ -117,10 +117,11 @@ add_executable(wtsim
   apps/analyze_command.cpp
   apps/simulate_command.cpp
   apps/campaign_command.cpp
+  apps/identify_command.cpp
 )
 target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
-target_link_libraries(wtsim PRIVATE wtsim_campaign wtsim_io CLI11::CLI11
+target_link_libraries(wtsim PRIVATE wtsim_campaign wtsim_ident wtsim_io CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 install(TARGETS wtsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

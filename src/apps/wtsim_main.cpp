@@ -1,4 +1,4 @@
-// wtsim: the offline tool: analyze, simulate, campaign.
+// wtsim: the offline tool: analyze, simulate, campaign, identify.
 
 #include <CLI/CLI.hpp>
 #include <exception>
@@ -6,6 +6,7 @@
 
 #include "analyze_command.hpp"
 #include "campaign_command.hpp"
+#include "identify_command.hpp"
 #include "simulate_command.hpp"
 #include "wtsim/sim/offline_bench.hpp"
 
@@ -16,6 +17,7 @@ int main(int argc, char** argv) {
   wtsim::apps::add_analyze_command(app);
   wtsim::apps::add_simulate_command(app);
   wtsim::apps::add_campaign_command(app);
+  wtsim::apps::add_identify_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

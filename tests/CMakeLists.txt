@@ -54,6 +54,7 @@ add_executable(wtsim_integration_tests
   integration/campaign_test.cpp
   integration/cycle_test.cpp
   integration/canopen_session_test.cpp
+  integration/identify_cli_test.cpp
 )
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)

@@ -10,6 +10,7 @@
 #include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -28,6 +29,7 @@ struct IdentifyCliOptions {
   int k0_max = 8;
   double torque_quantum_nm = 0.0;
   std::string covariance = "newey-west";
+  bool ignore_applied = false;
 };
 
 std::vector<std::string_view> split(std::string_view line) {
@@ -53,7 +55,7 @@ std::string fmt(int precision, double v) {
 }  // namespace
 
 std::vector<ident::CycleSample> read_telemetry_csv(const std::string& path,
-                                                   double torque_quantum_nm) {
+                                                   double torque_quantum_nm, bool use_applied) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
     throw std::runtime_error(path + ": is a directory, expected a telemetry CSV file");
@@ -69,10 +71,13 @@ std::vector<ident::CycleSample> read_telemetry_csv(const std::string& path,
   auto strip = [](std::string& l) {
     if (!l.empty() && l.back() == '\r') l.pop_back();
   };
-  if (!std::getline(in, line)) throw std::runtime_error(path + ": is empty, expected a header");
+  std::string header_line;
+  if (!std::getline(in, header_line)) {
+    throw std::runtime_error(path + ": is empty, expected a header");
+  }
   ++line_no;
-  strip(line);
-  const std::vector<std::string_view> header = split(line);
+  strip(header_line);
+  const std::vector<std::string_view> header = split(header_line);
   auto column = [&](std::string_view name) -> std::size_t {
     for (std::size_t i = 0; i < header.size(); ++i) {
       if (header[i] == name) return i;
@@ -87,7 +92,12 @@ std::vector<ident::CycleSample> read_telemetry_csv(const std::string& path,
   const std::size_t c_command = quantise ? 0 : column("command_nm");
   const std::size_t c_drive = quantise ? column("drive_torque_nm") : 0;
   const std::size_t c_generator = quantise ? column("generator_torque_nm") : 0;
-  const std::string header_text = line;
+  std::optional<std::size_t> c_applied;
+  if (use_applied) {
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == "applied_torque_nm") c_applied = i;
+    }
+  }
 
   std::vector<ident::CycleSample> samples;
   while (std::getline(in, line)) {
@@ -125,6 +135,7 @@ std::vector<ident::CycleSample> read_telemetry_csv(const std::string& path,
     } else {
       s.command_nm = number(c_command);
     }
+    if (c_applied) s.applied_nm = number(*c_applied);
     unsigned flags = 0;
     {
       const char* b = f[c_flags].data();
@@ -220,6 +231,15 @@ nlohmann::json to_json(const ident::Result& r, const IdentifyCliOptions& o) {
     j["common_rows"] = e.common_rows;
     j["record_cycles"] = e.record_cycles;
     j["condition_number"] = finite_or_null(e.condition_number);
+    j["lag_condition_number"] = finite_or_null(e.lag_condition_number);
+    j["command_sd_nm"] = e.command_sd_nm;
+    j["applied_mismatch_rms_nm"] =
+        e.applied_mismatch_rms_nm ? nlohmann::json(*e.applied_mismatch_rms_nm) : nullptr;
+    if (e.applied_shift_known) {
+      j["applied_shift"] = {{"lambda", e.applied_shift_lambda},
+                            {"inertia_kgm2", e.applied_shift_inertia_kgm2},
+                            {"viscous_friction_nms", e.applied_shift_friction_nms}};
+    }
   }
   j["excluded"] = {{"gaps", r.excluded.gaps},
                    {"held_feedback", r.excluded.held},
@@ -260,7 +280,8 @@ int run_identify(const IdentifyCliOptions& o) {
     throw std::runtime_error("--torque-quantum-nm " + fmt(6, o.torque_quantum_nm) +
                              ": expected a number >= 0");
   }
-  const std::vector<ident::CycleSample> samples = read_telemetry_csv(o.run, o.torque_quantum_nm);
+  const std::vector<ident::CycleSample> samples =
+      read_telemetry_csv(o.run, o.torque_quantum_nm, !o.ignore_applied);
   ident::IdentifyOptions io;
   io.k0_min = o.k0_min;
   io.k0_max = o.k0_max;
@@ -315,6 +336,9 @@ void add_identify_command(CLI::App& app) {
                   "correlated equation error of quantised torques) or ols")
       ->check(CLI::IsMember({"newey-west", "ols"}))
       ->capture_default_str();
+  cmd->add_flag("--ignore-applied-torque", o->ignore_applied,
+                "do not check the commands against the drives' reported torque "
+                "(applied_torque_nm), e.g. a drive whose torque actual is a noisy measurement");
   cmd->callback([o] {
     const int rc = run_identify(*o);
     if (rc != 0) throw CLI::RuntimeError(rc);

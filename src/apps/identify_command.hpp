@@ -16,9 +16,11 @@ void add_identify_command(CLI::App& app);
 // the identification's samples, by its header's column names: time_s, speed_radps, flags, and
 // command_nm, or with torque_quantum_nm > 0 drive_torque_nm and generator_torque_nm, each rounded
 // to a multiple of the quantum as the wire carries them (per-thousand of a drive's rated
-// torque). Throws std::runtime_error "path:line:column: ..." on input it cannot read.
+// torque); applied_torque_nm, when there is one and use_applied, as the drives' reported torque.
+// Throws std::runtime_error "path:line:column: ..." on input it cannot read.
 std::vector<ident::CycleSample> read_telemetry_csv(const std::string& path,
-                                                   double torque_quantum_nm = 0.0);
+                                                   double torque_quantum_nm = 0.0,
+                                                   bool use_applied = true);
 
 // The --out fragment: the bench as identified, for a scenario (bench: delay.k0, delay.lambda,
 // inertia_kgm2, viscous_friction_nms), with the same as --set options in a comment.

@@ -102,6 +102,7 @@ std::string fmt(int precision, double v) {
 struct Slot {
   double speed = 0.0;
   double command = 0.0;
+  double applied = 0.0;  // NaN: not known
   bool present = false;
   bool held = false;
   bool limited = false;
@@ -238,8 +239,8 @@ bool to_physical(const Eigen::Vector3d& th, double period, Physical& out) {
 // Covariance of (lambda0, J_s, b) by the delta method: the Jacobian of (2) by central
 // differences, steps a thousandth of each coefficient's standard error.
 bool physical_covariance(const Fit& f, const Eigen::Matrix3d& cth, double period,
-                         Eigen::Matrix3d& cov) {
-  Eigen::Matrix3d jac = Eigen::Matrix3d::Zero();
+                         Eigen::Matrix3d& cov, Eigen::Matrix3d& jac) {
+  jac.setZero();
   for (int i = 0; i < f.p; ++i) {
     const double se = std::sqrt(std::max(cth(i, i), 0.0));
     const double h = se > 0.0 ? 1e-3 * se : 1e-8 * std::max(std::abs(f.theta(i)), 1e-12);
@@ -323,7 +324,7 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
                     "cycle " + std::to_string(i) + " (t = " + fmt(6, c.time_s) +
                         " s): a second sample in one period");
     }
-    s = {c.speed_radps, c.command_nm, true, c.feedback_held, c.limited, c.faulted};
+    s = {c.speed_radps, c.command_nm, c.applied_nm, true, c.feedback_held, c.limited, c.faulted};
   }
   // The period over the whole record (the median step carries the time column's rounding).
   if (!o.period_s) period = (samples.back().time_s - t0) / static_cast<double>(slots.size() - 1);
@@ -389,6 +390,42 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
                   "the command is constant (" + fmt(6, umin) + " N m) over the " +
                       std::to_string(common.size()) + " usable rows");
   }
+  bool moves = false;
+  for (std::size_t k : common) moves = moves || slots[k + 1].speed != slots[k].speed;
+  if (!moves) {
+    return refuse(res, Refusal::kNoExcitation,
+                  "the speed does not change over the " + std::to_string(common.size()) +
+                      " usable rows (the command moves by " + fmt(3, umax - umin) +
+                      " N m at most): nothing reached the shaft");
+  }
+  // Persistent excitation: the centred lag matrix of every candidate's taps,
+  // [u_{k-k0_min} .. u_{k-k0_max-1}], unit-norm columns.
+  const int lags = o.k0_max - o.k0_min + 2;
+  double lag_cond = std::numeric_limits<double>::infinity();
+  {
+    Eigen::MatrixXd lm(static_cast<Eigen::Index>(common.size()), lags);
+    for (std::size_t r = 0; r < common.size(); ++r) {
+      for (int j = 0; j < lags; ++j) {
+        lm(static_cast<Eigen::Index>(r), j) =
+            slots[common[r] - static_cast<std::size_t>(o.k0_min + j)].command;
+      }
+    }
+    lm.rowwise() -= lm.colwise().mean();
+    const Eigen::VectorXd norms = lm.colwise().norm().transpose();
+    if ((norms.array() > 0.0).all()) {
+      lm = lm * norms.cwiseInverse().asDiagonal();
+      const Eigen::JacobiSVD<Eigen::MatrixXd> svd(lm);
+      const Eigen::VectorXd& sv = svd.singularValues();
+      if (sv(sv.size() - 1) > 0.0) lag_cond = sv(0) / sv(sv.size() - 1);
+    }
+  }
+  if (!(lag_cond <= o.max_condition)) {
+    return refuse(res, Refusal::kNoExcitation,
+                  "the command does not tell the delays apart (too narrow-band: the condition "
+                  "number of its lags " +
+                      std::to_string(o.k0_min) + ".." + std::to_string(o.k0_max + 1) + " is " +
+                      fmt(3, lag_cond) + " > " + fmt(3, o.max_condition) + ")");
+  }
 
   // The bank of candidates on the common rows.
   std::vector<Fit> bank;
@@ -450,6 +487,7 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
   e.common_rows = n_common;
   e.record_cycles = slots.size();
   e.condition_number = f.cond;
+  e.lag_condition_number = lag_cond;
   e.c0 = f.theta(0);
   e.c1 = f.theta(1);
   e.g = f.theta(2);
@@ -475,10 +513,9 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
   if (conditioned) cth = coefficient_covariance(f, o.covariance, e.hac_lag);
   e.coefficient_covariance.assign(cth.data(), cth.data() + 9);  // symmetric: either order
   Physical ph;
-  Eigen::Matrix3d cov;
+  Eigen::Matrix3d cov, jac;
   if (!conditioned || !to_physical(f.theta, period, ph) ||
-      !physical_covariance(f, cth, period, cov)) {
-    res.estimate = e;
+      !physical_covariance(f, cth, period, cov, jac)) {
     return refuse(res, Refusal::kNotDetermined,
                   "the fit for k0 = " + std::to_string(k0) +
                       " is not a plant (c0 = " + fmt(6, e.c0) + ", c1 = " + fmt(6, e.c1) +
@@ -496,6 +533,40 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
   e.friction_ci = {e.viscous_friction_nms - t * e.friction_se,
                    e.viscous_friction_nms + t * e.friction_se};
   e.residual_torque_rms_nm = e.residual_rms * e.inertia_kgm2 / period;
+  // What the drives reported against what the model says they applied: at t_k, u_{k-k0-1}
+  // (A_k). The increment of row k is c0 A_{k+1} + c1 A_k + g omega_k; regressing on u instead
+  // leaves c0 (A_{k+1} - u_{k-k0}) + c1 (A_k - u_{k-k0-1}) in the error, and what of it the
+  // regressors explain, (X'X)^-1 X' of it, is the shift it causes.
+  {
+    const auto du = static_cast<std::size_t>(k0);
+    double sum = 0.0, sum2 = 0.0, mis2 = 0.0;
+    bool known = !rows.empty();
+    Eigen::VectorXd err(static_cast<Eigen::Index>(rows.size()));
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const std::size_t k = rows[r];
+      const double u0 = slots[k - du].command, u1 = slots[k - du - 1].command;
+      sum += u0;
+      sum2 += u0 * u0;
+      const double a1 = slots[k + 1].applied - u0, a0 = slots[k].applied - u1;
+      known = known && std::isfinite(a0) && std::isfinite(a1);
+      mis2 += a0 * a0;
+      err(static_cast<Eigen::Index>(r)) = e.c0 * a1 + e.c1 * a0;
+    }
+    const auto n = static_cast<double>(rows.size());
+    const double mean = sum / n;
+    e.command_sd_nm = std::sqrt(std::max(sum2 / n - mean * mean, 0.0));
+    if (known) {
+      e.applied_mismatch_rms_nm = std::sqrt(mis2 / n);
+      const auto p = static_cast<Eigen::Index>(f.p);
+      Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+      shift.head(p) = (f.inv_s * (f.xs.transpose() * err)).cwiseQuotient(f.scale);
+      const Eigen::Vector3d b = jac * shift;
+      e.applied_shift_known = true;
+      e.applied_shift_lambda = b(0);
+      e.applied_shift_inertia_kgm2 = b(1);
+      e.applied_shift_friction_nms = b(2);
+    }
+  }
   res.estimate = e;
 
   // Determined?
@@ -516,6 +587,30 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
   if (!(jhw <= o.max_inertia_rel_half_width)) {
     add("inertia: " + fmt(6, pct) + " % half-width " + fmt(3, 100.0 * jhw) + " % > " +
         fmt(6, 100.0 * o.max_inertia_rel_half_width) + " %");
+  }
+  if (e.applied_mismatch_rms_nm &&
+      !(*e.applied_mismatch_rms_nm <= o.max_applied_mismatch * e.command_sd_nm)) {
+    add("the commands are not what the drives applied: their reported torque differs from the "
+        "command " +
+        std::to_string(k0 + 1) + " cycles before by " + fmt(3, *e.applied_mismatch_rms_nm) +
+        " N m RMS, more than " + fmt(3, o.max_applied_mismatch) + " of the command's " +
+        fmt(3, e.command_sd_nm) + " N m RMS (the drives' torque resolution, a limit)");
+  }
+  if (e.applied_shift_known) {
+    const double k = o.max_applied_shift * t;
+    const double sl = e.applied_shift_lambda, sj = e.applied_shift_inertia_kgm2,
+                 sb = e.applied_shift_friction_nms;
+    if (!(std::abs(sl) <= k * e.lambda_se) || !(std::abs(sj) <= k * e.inertia_se) ||
+        !(std::abs(sb) <= k * e.friction_se)) {
+      add("the difference between the commands and the drives' reported torque shifts the "
+          "estimate by more than " +
+          fmt(3, o.max_applied_shift) + " times its interval: lambda by " + fmt(3, sl) +
+          " (half-width " + fmt(3, t * e.lambda_se) + "), inertia by " + fmt(3, sj) + " kg m^2 (" +
+          fmt(3, t * e.inertia_se) + "), friction by " + fmt(3, sb) + " N m s (" +
+          fmt(3, t * e.friction_se) +
+          "): a command that repeats itself at the scale of the "
+          "drives' torque resolution");
+    }
   }
   if (!weak.empty()) {
     return refuse(res, Refusal::kNotDetermined,

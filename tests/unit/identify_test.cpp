@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -42,9 +43,11 @@ std::vector<double> prbs(std::size_t n, double mean, double amplitude, std::uint
 // The plant at the sampling instants, in closed form (the theory note's cycle, J omega' =
 // tau - b omega integrated exactly over the two pieces of each period), plus a white equation
 // error of standard deviation sigma on each increment. Commands before the first: u_before.
+// The drive applies the commands rounded to quantum (0: as they are) and reports the torque in
+// effect at each sample, u_{k-k0-1} as applied.
 std::vector<CycleSample> run_plant(const TruePlant& p, const std::vector<double>& u, double w0,
                                    double sigma = 0.0, std::uint64_t seed = 1,
-                                   double u_before = 0.0) {
+                                   double u_before = 0.0, double quantum = 0.0) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 1.0);
   const double t = p.period, j = p.inertia, b = p.friction, l = p.lambda;
@@ -53,7 +56,10 @@ std::vector<CycleSample> run_plant(const TruePlant& p, const std::vector<double>
     const double phi = std::exp(-b * dt / j);
     return phi * w + (1.0 - phi) * tau / b;
   };
-  auto cmd = [&](std::ptrdiff_t i) { return i < 0 ? u_before : u[static_cast<std::size_t>(i)]; };
+  auto cmd = [&](std::ptrdiff_t i) {
+    const double x = i < 0 ? u_before : u[static_cast<std::size_t>(i)];
+    return quantum > 0.0 ? quantum * std::round(x / quantum) : x;
+  };
   std::vector<CycleSample> s(u.size());
   double w = w0;
   for (std::size_t k = 0; k < u.size(); ++k) {
@@ -62,6 +68,7 @@ std::vector<CycleSample> run_plant(const TruePlant& p, const std::vector<double>
     s[k].command_nm = u[k];
     const auto kk = static_cast<std::ptrdiff_t>(k);
     const double u1 = cmd(kk - p.k0 - 1), u0 = cmd(kk - p.k0);
+    s[k].applied_nm = u1;
     w = piece(piece(w, u1, l * t), u0, (1.0 - l) * t);
     if (sigma > 0.0) w += sigma * noise(rng);
   }
@@ -289,6 +296,38 @@ TEST(Identify, RefusesBadTimes) {
   EXPECT_EQ(identify(s, o).refusal, Refusal::kBadInput);
 }
 
+TEST(Identify, SaysWhenTheCommandsAreNotWhatTheDriveApplied) {
+  // A drive that rounds to 0.1 N m a command of +-0.06 N m: it applies +-0.1, and the inertia
+  // regressed on the commands comes out 0.06/0.1 of the truth, with a narrow interval.
+  TruePlant p;
+  const auto u = prbs(1500, 0.0, 0.06, 17);
+  auto s = run_plant(p, u, 100.0, 0.0, 1, 0.0, 0.1);
+  Result r = identify(s);
+  EXPECT_EQ(r.refusal, Refusal::kNotDetermined);
+  ASSERT_TRUE(r.estimate);
+  EXPECT_NEAR(r.estimate->inertia_kgm2, 0.8 * 0.06 / 0.1, 1e-6);
+  EXPECT_THAT(r.reason, HasSubstr("the commands are not what the drives applied"));
+  EXPECT_NEAR(*r.estimate->applied_mismatch_rms_nm, 0.04, 1e-9);
+  // The same commands as the drive applied them: exact.
+  for (CycleSample& c : s) c.command_nm = 0.1 * std::round(c.command_nm / 0.1);
+  expect_exact(identify(s), p);
+  // Without the reported torque the check cannot be made: the estimate is taken.
+  s = run_plant(p, u, 100.0, 0.0, 1, 0.0, 0.1);
+  for (CycleSample& c : s) c.applied_nm = std::numeric_limits<double>::quiet_NaN();
+  r = identify(s);
+  EXPECT_TRUE(r.ok()) << r.reason;
+  EXPECT_FALSE(r.estimate->applied_mismatch_rms_nm);
+}
+
+TEST(Identify, RefusesACommandTooNarrowBandToTellTheDelaysApart) {
+  // A pure sine: two taps fit it at any delay.
+  std::vector<double> u(1500);
+  for (std::size_t k = 0; k < u.size(); ++k) u[k] = 2.0 * std::sin(0.3 * static_cast<double>(k));
+  const Result r = identify(run_plant({}, u, 100.0));
+  EXPECT_EQ(r.refusal, Refusal::kNoExcitation);
+  EXPECT_THAT(r.reason, HasSubstr("does not tell the delays apart"));
+}
+
 TEST(Identify, SaysWhenTheDataDoNotDetermineThePlant) {
   // A weak command under a large torque disturbance: an estimate, and the reason it is not one.
   const auto s = run_plant({}, prbs(400, 0.0, 0.05, 3), 100.0, 0.02, 4);
@@ -317,7 +356,7 @@ TEST(Identify, AcceptanceTable1MismatchedPlantUnderTurbulentWind) {
     s.push_back({rec.time_s, rec.speed_radps, rec.command_nm,
                  (rec.flags & control::kRecordFeedbackHeld) != 0,
                  (rec.flags & control::kRecordLimited) != 0,
-                 (rec.flags & control::kRecordFaulted) != 0});
+                 (rec.flags & control::kRecordFaulted) != 0, rec.applied_torque_nm});
   }
   const Result r = identify(s);
   ASSERT_TRUE(r.ok()) << r.reason;
@@ -326,6 +365,10 @@ TEST(Identify, AcceptanceTable1MismatchedPlantUnderTurbulentWind) {
   EXPECT_LE(std::abs(e.lambda - 0.7), 0.02);
   EXPECT_LE(std::abs(e.inertia_kgm2 / 0.80 - 1.0), 0.01);
   EXPECT_GT(r.excluded.held, 0u);  // the lost frames were seen and left out
+  // The wire's rounding (0.1 N m) against a command of about 2 N m RMS: a Berkson error.
+  ASSERT_TRUE(e.applied_mismatch_rms_nm);
+  EXPECT_NEAR(*e.applied_mismatch_rms_nm, 0.1 / std::sqrt(6.0), 0.005);  // two roundings
+  EXPECT_GT(e.command_sd_nm, 1.0);
   // This run's intervals of lambda0 and J_s hold the truth (a fixed seed; the friction's does not
   // here, z = -2.2: one in twenty misses, see the next test for the coverage).
   EXPECT_LE(e.lambda_ci.low, 0.7);
@@ -362,7 +405,7 @@ TEST(Identify, AcceptanceIntervalsCoverAcrossSeeds) {
       s.push_back({rec.time_s, rec.speed_radps, rec.command_nm,
                    (rec.flags & control::kRecordFeedbackHeld) != 0,
                    (rec.flags & control::kRecordLimited) != 0,
-                   (rec.flags & control::kRecordFaulted) != 0});
+                   (rec.flags & control::kRecordFaulted) != 0, rec.applied_torque_nm});
     }
     const Result r = identify(s);
     ASSERT_TRUE(r.ok()) << "seed " << seed << ": " << r.reason;

@@ -60,8 +60,11 @@
 //   gaps / saturated / faulted:  fewer than min_rows usable rows (common to the candidates); the
 //                   reason is the largest cause (missing cycles and held feedback are gaps,
 //                   limited commands saturation, latched faults faulted)
-//   no excitation:  the command constant over the usable rows, or the column-scaled regressors'
-//                   condition number above max_condition for every candidate
+//   no excitation:  the command constant over the usable rows; the speed constant (nothing
+//                   reached the shaft); the centred lags u_{k-k0_min} .. u_{k-k0_max-1} with
+//                   unit-norm columns of condition number above max_condition (a command too
+//                   narrow-band to tell the delays apart: a pure sine); or the column-scaled
+//                   regressors' condition number above max_condition for every candidate
 //   not determined: an estimate that is not a plant (s <= 0, 1 + g <= 0), or
 //                   k0: the likelihood ratio of the winner over the next best, (n/2) ln(RSS
 //                   ratio) = n ln(k0_margin), below ln(min_k0_likelihood_ratio), unless the two
@@ -69,11 +72,29 @@
 //                   (k0, ~0) and (k0 - 1, ~1) are one plant; the answer is then the form with
 //                   lambda in [-0.05, 0.95), and k0_margin may be just below 1);
 //                   lambda: the interval's half-width above max_lambda_half_width;
-//                   J_s: the interval's half-width above max_inertia_rel_half_width of it.
+//                   J_s: the interval's half-width above max_inertia_rel_half_width of it;
+//                   the commands not what the drives applied. Where the record has the drives'
+//                   reported torque on every row (applied_nm, in effect at t_k: A_k, u_{k-k0-1}
+//                   as applied), (a) its RMS difference from u_{k-k0-1} above
+//                   max_applied_mismatch of the command's standard deviation, or (b) the shift
+//                   that difference causes beyond max_applied_shift half-widths of an interval:
+//                   the increment is c0 A_{k+1} + c1 A_k + g omega_k, so regressing on u leaves
+//                   e_A = c0 (A_{k+1} - u_{k-k0}) + c1 (A_k - u_{k-k0-1}) in the error, and
+//                   (X'X)^-1 X' e_A, through the Jacobian of (2), is its shift of the estimate.
+//                   Where e_A is the whole equation error (the emulated drives report exactly what
+//                   they apply) that shift is the estimate's error itself, within the interval 95
+//                   times in 100 when the error is a Berkson one, hence twice the half-width
+//                   (about 4 standard errors). Rounding to the wire's torque resolution is
+//                   harmless while the command spans many steps of it aperiodically (turbulent
+//                   wind), and biases the estimate when it spans few (a) or repeats itself (b):
+//                   measured under M = 10, a torque_sine of 0.5 N m (a command of 0.04 N m RMS
+//                   against 0.1 N m steps) gave J_s 8 % high within an interval of +-4.4 %, one
+//                   of 5 N m lambda0 0.681 in [0.672, 0.690]. The intervals cannot show that.
 //                   The estimate is still given.
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -90,6 +111,9 @@ struct CycleSample {
   bool feedback_held = false;
   bool limited = false;  // the command was limited (torque or rate)
   bool faulted = false;  // a latched fault: ramping or stopped
+  // The net torque in effect at t_k as the drives report it (drive - generator), NaN when the
+  // record has none: a check that the commands are what the drive applies (see above).
+  double applied_nm = std::numeric_limits<double>::quiet_NaN();
 };
 
 // How the coefficients' covariance is estimated (see above).
@@ -109,6 +133,8 @@ struct IdentifyOptions {
   double min_k0_likelihood_ratio = 100.0;
   double max_lambda_half_width = 0.05;
   double max_inertia_rel_half_width = 0.05;
+  double max_applied_mismatch = 0.25;  // of the command's standard deviation
+  double max_applied_shift = 2.0;      // in half-widths of the intervals
 };
 
 enum class Refusal : std::uint8_t {
@@ -155,7 +181,17 @@ struct Estimate {
   std::size_t record_cycles = 0;  // cycles the record spans (period grid)
   double period_s = 0.0;
   double condition_number = 0.0;  // of the final fit's scaled regressors
-  double t_quantile = 0.0;        // Student-t, dof = cycles - parameters
+  // Of the centred lag matrix of every candidate's taps (common rows, unit-norm columns): how
+  // well the command tells the delays apart.
+  double lag_condition_number = 0.0;
+  double command_sd_nm = 0.0;  // standard deviation of u over the final fit's rows
+  // With the drives' reported torque (applied_nm) on every row: the RMS of A_k - u_{k-k0-1},
+  // and the shift of the estimate that difference causes (see above).
+  std::optional<double> applied_mismatch_rms_nm;
+  bool applied_shift_known = false;
+  double applied_shift_lambda = 0.0, applied_shift_inertia_kgm2 = 0.0,
+         applied_shift_friction_nms = 0.0;
+  double t_quantile = 0.0;  // Student-t, dof = cycles - parameters
   Covariance covariance = Covariance::kNeweyWest;
   int hac_lag = 0;                // Newey-West's L (as it would be, with OLS)
   std::vector<double> rms_by_k0;  // residual RMS on the common rows, k0_min .. k0_max

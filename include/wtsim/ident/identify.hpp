@@ -31,9 +31,14 @@
 // MA(1), lag-1 correlation lambda0 (1 - lambda0) / ((1 - lambda0)^2 + lambda0^2), 0.36 at 0.7),
 // a speed sensor's noise (or the velocity unit's rounding) through the difference (MA(1), -0.5).
 // Along the slowly varying directions of the regressors (the inertia, the friction) OLS is then
-// too narrow by up to a factor 1.3 (quantisation) or too wide by up to 5 (sensor). So by default
-// the heteroscedasticity-and-autocorrelation-consistent (Newey-West) estimate, Bartlett weights
-// to lag L = floor(4 (n/100)^(2/9)) (7 at 1500 rows), over the row pairs l cycles apart in time:
+// too narrow by up to a factor 1.3 (quantisation) or too wide several times (sensor). Measured on
+// the Table 1 acceptance case over 150 wind seeds, the standard deviation of (estimate - truth)/se
+// for lambda0, J_s, b: OLS 0.79, 1.30, 1.27 (the intervals of J_s and b held the truth in 89 % of
+// the runs); Newey-West 0.89, 1.04, 0.99 (95, 93, 95 %). Regressed on the commands as quantised
+// (what is left is the velocity unit's rounding): OLS 1.13, 0.19, 0.10; Newey-West 1.09, 0.47,
+// 0.27 (lambda0 92 %; J_s and b conservative). So by default the heteroscedasticity-and-
+// autocorrelation-consistent (Newey-West) estimate, Bartlett weights to lag
+// L = floor(4 (n/100)^(2/9)) (7 at 1500 rows), over the row pairs l cycles apart in time:
 //   (X'X)^-1 S (X'X)^-1 n/(n - p),
 //   S = sum_{|l| <= L} (1 - |l|/(L + 1)) sum_k x_k e_k e_{k-l} x_{k-l}'
 // (Covariance::kOls keeps the plain one). See tests/unit/identify_test.cpp for the coverage.
@@ -90,7 +95,7 @@
 //                   measured under M = 10, a torque_sine of 0.5 N m (a command of 0.04 N m RMS
 //                   against 0.1 N m steps) gave J_s 8 % high within an interval of +-4.4 %, one
 //                   of 5 N m lambda0 0.681 in [0.672, 0.690]. The intervals cannot show that.
-//                   The estimate is still given.
+//                   The estimate is still given (but for one that is not a plant).
 
 #include <cstddef>
 #include <cstdint>

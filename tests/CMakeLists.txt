@@ -33,9 +33,10 @@ add_executable(wtsim_unit_tests
   unit/canopen_master_test.cpp
   unit/canopen_published_eds_test.cpp
   unit/drive_file_test.cpp
+  unit/identify_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_socketcan wtsim_rt
+target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
                       wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
 gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
 
@@ -53,6 +54,7 @@ add_executable(wtsim_integration_tests
   integration/campaign_test.cpp
   integration/cycle_test.cpp
   integration/canopen_session_test.cpp
+  integration/identify_cli_test.cpp
 )
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)

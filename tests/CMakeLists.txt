@@ -58,9 +58,13 @@ add_executable(wtsim_integration_tests
 )
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)
+# wtsim identify's candump log: a CANopen session over a known two-tap plant.
+add_executable(wtsim_canopen_plant_log support/canopen_plant_log.cpp)
+target_link_libraries(wtsim_canopen_plant_log PRIVATE wtsim_config)
 target_compile_definitions(wtsim_integration_tests PRIVATE
-  WTSIM_BIN="$<TARGET_FILE:wtsim>" WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(wtsim_integration_tests wtsim)
+  WTSIM_BIN="$<TARGET_FILE:wtsim>" WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  WTSIM_PLANT_LOG_BIN="$<TARGET_FILE:wtsim_canopen_plant_log>")
+add_dependencies(wtsim_integration_tests wtsim wtsim_canopen_plant_log)
 gtest_discover_tests(wtsim_integration_tests DISCOVERY_TIMEOUT 60)
 
 # clang-format applied to every C++ source: fails when a file is not formatted.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,8 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "wtsim/config/drive_file.hpp"
+#include "wtsim/config/scenario.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/io/atomic_file.hpp"
 
@@ -30,6 +33,10 @@ struct IdentifyCliOptions {
   double torque_quantum_nm = 0.0;
   std::string covariance = "newey-west";
   bool ignore_applied = false;
+  std::string drive_file;
+  std::string generator_file;
+  std::string generator_mode;
+  std::string scenario;
 };
 
 std::vector<std::string_view> split(std::string_view line) {
@@ -162,6 +169,288 @@ std::vector<ident::CycleSample> read_telemetry_csv(const std::string& path,
   return samples;
 }
 
+namespace {
+
+// One `candump -L` line: "(sec.frac) iface ID#DATA" (also ID#R, ID##<flags>DATA).
+struct LogFrame {
+  std::int64_t sec = 0;
+  double frac = 0.0;  // the fraction of a second
+  std::uint32_t id = 0;
+  bool extended = false;
+  bool rtr = false;
+  std::vector<std::uint8_t> data;
+};
+
+int hex_digit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+// Why the line is not a candump -L frame (empty: it is).
+std::string parse_candump_line(std::string_view line, LogFrame& f) {
+  auto next_token = [&line]() {
+    while (!line.empty() && (line.front() == ' ' || line.front() == '\t')) line.remove_prefix(1);
+    std::size_t n = 0;
+    while (n < line.size() && line[n] != ' ' && line[n] != '\t') ++n;
+    std::string_view t = line.substr(0, n);
+    line.remove_prefix(n);
+    return t;
+  };
+  const std::string_view ts = next_token();
+  if (ts.size() < 4 || ts.front() != '(' || ts.back() != ')') {
+    return "expected a candump -L line \"(seconds.fraction) interface ID#DATA\"";
+  }
+  const std::string_view num = ts.substr(1, ts.size() - 2);
+  const std::size_t dot = num.find('.');
+  if (dot == std::string_view::npos || dot == 0 || dot + 1 == num.size()) {
+    return "timestamp '" + std::string(ts) + "': expected (seconds.fraction)";
+  }
+  {
+    const char* b = num.data();
+    const char* e = b + dot;
+    const auto r = std::from_chars(b, e, f.sec);
+    if (r.ec != std::errc() || r.ptr != e || f.sec < 0) {
+      return "timestamp '" + std::string(ts) + "': expected (seconds.fraction)";
+    }
+    double scale = 0.1;
+    f.frac = 0.0;
+    for (char c : num.substr(dot + 1)) {
+      if (c < '0' || c > '9') return "timestamp '" + std::string(ts) + "': expected digits";
+      f.frac += (c - '0') * scale;
+      scale /= 10.0;
+    }
+  }
+  if (next_token().empty()) return "no interface after the timestamp";
+  const std::string_view fr = next_token();
+  const std::size_t hash = fr.find('#');
+  if (hash == std::string_view::npos) {
+    return "frame '" + std::string(fr) + "': expected ID#DATA";
+  }
+  const std::string_view id = fr.substr(0, hash);
+  if (id.size() != 3 && id.size() != 8) {
+    return "frame '" + std::string(fr) + "': expected a 3 (standard) or 8 (extended) hex digit id";
+  }
+  f.id = 0;
+  for (char c : id) {
+    const int d = hex_digit(c);
+    if (d < 0) return "frame '" + std::string(fr) + "': the id is not hex";
+    f.id = f.id * 16 + static_cast<std::uint32_t>(d);
+  }
+  f.extended = id.size() == 8;
+  if (!f.extended && f.id > 0x7FF) return "frame '" + std::string(fr) + "': id above 0x7FF";
+  std::string_view data = fr.substr(hash + 1);
+  f.rtr = false;
+  f.data.clear();
+  if (!data.empty() && (data.front() == 'R' || data.front() == 'r')) {
+    f.rtr = true;
+    return {};
+  }
+  std::size_t max_len = 8;
+  if (!data.empty() && data.front() == '#') {  // CAN FD: a flags nibble, then up to 64 bytes
+    if (data.size() < 2 || hex_digit(data[1]) < 0) {
+      return "frame '" + std::string(fr) + "': expected ID##<flags>DATA";
+    }
+    data.remove_prefix(2);
+    max_len = 64;
+  }
+  if (data.size() % 2 != 0) {
+    return "frame '" + std::string(fr) + "': odd number of data hex digits";
+  }
+  for (std::size_t i = 0; i < data.size(); i += 2) {
+    const int hi = hex_digit(data[i]);
+    const int lo = hex_digit(data[i + 1]);
+    if (hi < 0 || lo < 0) return "frame '" + std::string(fr) + "': the data is not hex";
+    f.data.push_back(static_cast<std::uint8_t>(hi * 16 + lo));
+  }
+  if (f.data.size() > max_len) {
+    return "frame '" + std::string(fr) + "': more than " + std::to_string(max_len) + " data bytes";
+  }
+  return {};
+}
+
+std::string hex_id(std::uint32_t id) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%03X", static_cast<unsigned>(id));
+  return buf;
+}
+
+void check_default_mapping(const canopen::NodePlan& p, const std::string& what) {
+  if (!p.pdo_mapping.configure) return;
+  const bool same =
+      std::equal(p.pdo_mapping.rpdo1.begin(), p.pdo_mapping.rpdo1.end(),
+                 canopen::kDefaultRpdo1Mapping.begin(), canopen::kDefaultRpdo1Mapping.end()) &&
+      std::equal(p.pdo_mapping.tpdo1.begin(), p.pdo_mapping.tpdo1.end(),
+                 canopen::kDefaultTpdo1Mapping.begin(), canopen::kDefaultTpdo1Mapping.end());
+  if (!same) {
+    throw std::runtime_error(
+        what + " (node " + std::to_string(p.node_id) +
+        "): its pdo_mapping is configured otherwise than the default layout (RPDO1 controlword "
+        "+ target torque, TPDO1 statusword + velocity actual + torque actual); wtsim identify "
+        "decodes a candump log by the default layout only");
+  }
+}
+
+std::uint16_t le_u16(const std::vector<std::uint8_t>& d, std::size_t i) {
+  return static_cast<std::uint16_t>(d[i] | (d[i + 1] << 8));
+}
+std::int32_t le_i32(const std::vector<std::uint8_t>& d, std::size_t i) {
+  const std::uint32_t u =
+      static_cast<std::uint32_t>(d[i]) | (static_cast<std::uint32_t>(d[i + 1]) << 8) |
+      (static_cast<std::uint32_t>(d[i + 2]) << 16) | (static_cast<std::uint32_t>(d[i + 3]) << 24);
+  return static_cast<std::int32_t>(u);
+}
+
+}  // namespace
+
+bool is_candump_log(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    LogFrame f;
+    return parse_candump_line(line, f).empty();
+  }
+  return false;
+}
+
+std::vector<ident::CycleSample> read_candump_log(const std::string& path, const CandumpNodes& nodes,
+                                                 bool use_applied) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw std::runtime_error(path + ": is a directory, expected a candump log");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw std::runtime_error(
+        path + ": cannot be read (" +
+        (std::filesystem::exists(path, ec) ? "permission denied" : "no such file") + ")");
+  }
+  check_default_mapping(nodes.drive, "the drive file");
+  const bool with_gen =
+      nodes.generator.has_value() && nodes.generator_mode != bench::GeneratorMode::kNone;
+  const bool gen_commanded = with_gen && nodes.generator_mode == bench::GeneratorMode::kCommanded;
+  if (with_gen) check_default_mapping(*nodes.generator, "the generator file");
+  const std::uint32_t drive_id = nodes.drive.node_id;
+  const std::uint32_t gen_id = with_gen ? nodes.generator->node_id : 0;
+
+  // The cycle being read: what arrived since its SYNC.
+  struct Cycle {
+    std::int64_t sec = 0;
+    double frac = 0.0;
+    std::optional<double> speed, drive_actual, gen_actual, drive_target, gen_target;
+    bool not_enabled = false;
+  };
+  std::vector<ident::CycleSample> samples;
+  std::optional<Cycle> cur;
+  std::int64_t epoch = 0;
+  double last_speed = 0.0;
+  std::size_t drive_tpdos = 0, drive_rpdos = 0, gen_pdos = 0;
+  auto close = [&]() {
+    if (!cur) return;
+    ident::CycleSample s;
+    s.time_s = static_cast<double>(cur->sec - epoch) + cur->frac;
+    s.feedback_held = !cur->speed;
+    s.speed_radps = cur->speed.value_or(last_speed);
+    last_speed = s.speed_radps;
+    const bool have_command = cur->drive_target && (!gen_commanded || cur->gen_target) &&
+                              (!with_gen || gen_commanded || cur->gen_actual);
+    if (have_command) {
+      double gen = 0.0;
+      if (gen_commanded) {
+        gen = *cur->gen_target;
+      } else if (with_gen) {
+        gen = *cur->gen_actual;
+      }
+      s.command_nm = *cur->drive_target - gen;
+    }
+    s.faulted = !have_command || cur->not_enabled;
+    if (use_applied && cur->drive_actual && (!with_gen || cur->gen_actual)) {
+      s.applied_nm = *cur->drive_actual - (with_gen ? *cur->gen_actual : 0.0);
+    }
+    samples.push_back(s);
+  };
+
+  std::string line;
+  std::size_t line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    const std::string where = path + ":" + std::to_string(line_no);
+    LogFrame f;
+    if (const std::string why = parse_candump_line(line, f); !why.empty()) {
+      throw std::runtime_error(where + ": " + why);
+    }
+    if (f.extended || f.rtr) continue;
+    if (f.id == 0x080) {
+      if (!cur && samples.empty()) epoch = f.sec;
+      close();
+      cur = Cycle{};
+      cur->sec = f.sec;
+      cur->frac = f.frac;
+      const double t = static_cast<double>(f.sec - epoch) + f.frac;
+      if (!samples.empty() && !(t > samples.back().time_s)) {
+        throw std::runtime_error(where + ": SYNC at " + fmt(17, t) +
+                                 " s (from the first), not after the one before");
+      }
+      continue;
+    }
+    const bool drive_tpdo = f.id == 0x180 + drive_id, drive_rpdo = f.id == 0x200 + drive_id;
+    const bool gen_tpdo = with_gen && f.id == 0x180 + gen_id;
+    const bool gen_rpdo = gen_commanded && f.id == 0x200 + gen_id;
+    if (!(drive_tpdo || drive_rpdo || gen_tpdo || gen_rpdo)) continue;
+    const canopen::NodePlan& plan = (drive_tpdo || drive_rpdo) ? nodes.drive : *nodes.generator;
+    const std::string who = std::string(drive_tpdo || drive_rpdo ? "the drive" : "the generator") +
+                            " (node " + std::to_string(plan.node_id) + ")";
+    const bool tpdo = drive_tpdo || gen_tpdo;
+    const std::size_t want = tpdo ? 8 : 4;
+    if (f.data.size() != want) {
+      throw std::runtime_error(where + ": " + (tpdo ? "TPDO1 " : "RPDO1 ") + hex_id(f.id) + " of " +
+                               who + " has " + std::to_string(f.data.size()) +
+                               " bytes, the default layout " + std::to_string(want));
+    }
+    if (drive_tpdo) ++drive_tpdos;
+    if (drive_rpdo) ++drive_rpdos;
+    if (gen_tpdo || gen_rpdo) ++gen_pdos;
+    if (!cur) continue;  // before the first SYNC
+    if (tpdo) {
+      const double torque = plan.units.torque_nm(static_cast<std::int16_t>(le_u16(f.data, 6)));
+      if (drive_tpdo && !cur->speed) {
+        cur->speed = plan.units.velocity_radps(le_i32(f.data, 2));
+        cur->drive_actual = torque;
+      } else if (gen_tpdo && !cur->gen_actual) {
+        cur->gen_actual = torque;
+      }
+    } else {
+      std::optional<double>& target = drive_rpdo ? cur->drive_target : cur->gen_target;
+      if (!target) {
+        target = plan.units.torque_nm(static_cast<std::int16_t>(le_u16(f.data, 2)));
+        if (le_u16(f.data, 0) != 0x000F) cur->not_enabled = true;
+      }
+    }
+  }
+  if (in.bad()) throw std::runtime_error(path + ": read error");
+  close();
+  if (samples.empty()) {
+    throw std::runtime_error(path + ": no SYNC (0x080) in the log: no cycle to identify");
+  }
+  if (drive_tpdos == 0 || drive_rpdos == 0) {
+    throw std::runtime_error(path + ": no " + (drive_tpdos == 0 ? "TPDO1 " : "RPDO1 ") +
+                             hex_id((drive_tpdos == 0 ? 0x180 : 0x200) + drive_id) +
+                             " of the drive (node " + std::to_string(drive_id) +
+                             ") in the log: is the drive file the one of this bus?");
+  }
+  if (with_gen && gen_pdos == 0) {
+    throw std::runtime_error(path + ": no PDO of the generator (node " + std::to_string(gen_id) +
+                             ", " + hex_id(0x180 + gen_id) + "/" + hex_id(0x200 + gen_id) +
+                             ") in the log: is the generator file the one of this bus?");
+  }
+  return samples;
+}
+
 std::string bench_fragment_yaml(const ident::Estimate& e, const std::string& run) {
   // The scenario's ranges: lambda in [0, 1), friction >= 0.
   const double lambda = std::clamp(e.lambda, 0.0, std::nextafter(1.0, 0.0));
@@ -280,8 +569,49 @@ int run_identify(const IdentifyCliOptions& o) {
     throw std::runtime_error("--torque-quantum-nm " + fmt(6, o.torque_quantum_nm) +
                              ": expected a number >= 0");
   }
-  const std::vector<ident::CycleSample> samples =
-      read_telemetry_csv(o.run, o.torque_quantum_nm, !o.ignore_applied);
+  const bool bus_files = !o.drive_file.empty() || !o.scenario.empty();
+  std::vector<ident::CycleSample> samples;
+  if (is_candump_log(o.run)) {
+    if (!bus_files) {
+      throw std::runtime_error(o.run +
+                               ": a candump log; decoding it needs the drive file (--drive-file, "
+                               "with --generator-file) or the scenario (--scenario)");
+    }
+    CandumpNodes nodes;
+    if (!o.scenario.empty()) {
+      const config::Scenario sc = config::load_scenario(o.scenario);
+      nodes.drive = sc.can.drive.plan;
+      if (sc.can.generator) nodes.generator = sc.can.generator->plan;
+      nodes.generator_mode = sc.can.generator_mode;
+    } else {
+      nodes.drive = config::load_drive_file(o.drive_file).plan;
+      if (!o.generator_file.empty()) {
+        nodes.generator = config::load_drive_file(o.generator_file).plan;
+      }
+      nodes.generator_mode =
+          nodes.generator ? bench::GeneratorMode::kCommanded : bench::GeneratorMode::kNone;
+    }
+    if (!o.generator_mode.empty()) {
+      nodes.generator_mode = *bench::parse_generator_mode(o.generator_mode);
+      if (nodes.generator_mode != bench::GeneratorMode::kNone && !nodes.generator) {
+        throw std::runtime_error("--generator-mode " + o.generator_mode +
+                                 ": no generator file (--generator-file)");
+      }
+    }
+    if (nodes.generator && nodes.generator->node_id == nodes.drive.node_id &&
+        nodes.generator_mode != bench::GeneratorMode::kNone) {
+      throw std::runtime_error("the drive and the generator are both node " +
+                               std::to_string(nodes.drive.node_id));
+    }
+    samples = read_candump_log(o.run, nodes, !o.ignore_applied);
+  } else {
+    if (bus_files || !o.generator_mode.empty()) {
+      throw std::runtime_error(o.run +
+                               ": not a candump log (a telemetry CSV?): --drive-file, "
+                               "--generator-file, --generator-mode and --scenario are for one");
+    }
+    samples = read_telemetry_csv(o.run, o.torque_quantum_nm, !o.ignore_applied);
+  }
   ident::IdentifyOptions io;
   io.k0_min = o.k0_min;
   io.k0_max = o.k0_max;
@@ -313,9 +643,23 @@ void add_identify_command(CLI::App& app) {
       "Identify the bench plant (k0, lambda, inertia, viscous friction) from a run's telemetry "
       "CSV, with confidence intervals; refuses data that cannot determine it (exit 1)");
   cmd->add_option("run", o->run,
-                  "telemetry CSV (wtsim simulate --out, wtsim-controller "
-                  "--telemetry)")
+                  "telemetry CSV (wtsim simulate --out, wtsim-controller --telemetry), or a "
+                  "candump -L log of the bus (told apart by content), decoded with the drive "
+                  "files")
       ->required();
+  auto* df = cmd->add_option("--drive-file", o->drive_file,
+                             "a candump log's drive file (node id, units; default PDO layout)");
+  auto* gf = cmd->add_option("--generator-file", o->generator_file,
+                             "a candump log's generator drive file (default: no generator)");
+  cmd->add_option("--generator-mode", o->generator_mode,
+                  "a candump log's generator: commanded (its RPDO1 target is subtracted; the "
+                  "default with --generator-file), measured (its TPDO1 torque actual) or none")
+      ->check(CLI::IsMember({"commanded", "measured", "none"}));
+  auto* sc = cmd->add_option("--scenario", o->scenario,
+                             "a candump log's scenario: its can.drive_file, can.generator_file "
+                             "and can.generator_mode");
+  sc->excludes(df)->excludes(gf);
+  gf->needs(df);
   cmd->add_flag("--json", o->json, "print the estimate as one JSON object");
   cmd->add_option("--out", o->out,
                   "write the bench as identified as a YAML fragment (bench: delay.k0, "

@@ -328,11 +328,11 @@ std::vector<ident::CycleSample> read_candump_log(const std::string& path, const 
         path + ": cannot be read (" +
         (std::filesystem::exists(path, ec) ? "permission denied" : "no such file") + ")");
   }
-  check_default_mapping(nodes.drive, "the drive file");
+  check_default_mapping(nodes.drive, nodes.drive_label);
   const bool with_gen =
       nodes.generator.has_value() && nodes.generator_mode != bench::GeneratorMode::kNone;
   const bool gen_commanded = with_gen && nodes.generator_mode == bench::GeneratorMode::kCommanded;
-  if (with_gen) check_default_mapping(*nodes.generator, "the generator file");
+  if (with_gen) check_default_mapping(*nodes.generator, nodes.generator_label);
   const std::uint32_t drive_id = nodes.drive.node_id;
   const std::uint32_t gen_id = with_gen ? nodes.generator->node_id : 0;
 
@@ -583,8 +583,15 @@ int run_identify(const IdentifyCliOptions& o) {
       nodes.drive = sc.can.drive.plan;
       if (sc.can.generator) nodes.generator = sc.can.generator->plan;
       nodes.generator_mode = sc.can.generator_mode;
+      nodes.drive_label = o.scenario + ": can.drive_file (" + sc.can.drive.name + ")";
+      if (sc.can.generator) {
+        nodes.generator_label =
+            o.scenario + ": can.generator_file (" + sc.can.generator->name + ")";
+      }
     } else {
       nodes.drive = config::load_drive_file(o.drive_file).plan;
+      nodes.drive_label = o.drive_file;
+      nodes.generator_label = o.generator_file;
       if (!o.generator_file.empty()) {
         nodes.generator = config::load_drive_file(o.generator_file).plan;
       }

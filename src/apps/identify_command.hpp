@@ -31,6 +31,8 @@ struct CandumpNodes {
   canopen::NodePlan drive;
   std::optional<canopen::NodePlan> generator;  // none: the drive alone makes the net torque
   bench::GeneratorMode generator_mode = bench::GeneratorMode::kCommanded;
+  std::string drive_label = "the drive file";  // where they came from, for the messages
+  std::string generator_label = "the generator file";
 };
 
 // Whether a file's first non-empty line is a `candump -L` line ("(1700000000.123456) vcan0

@@ -303,4 +303,128 @@ TEST_F(IdentifyCli, SaysWhenTheCommandIsBelowTheWiresResolution) {
   EXPECT_THAT(r.err, HasSubstr("refused (no_excitation): the command does not tell the delays"));
 }
 
+// A candump -L log of a CANopen session (canopen::Master and two canopen::DriveDevice from the
+// shipped drive files) over a known two-tap plant: k0 = 3, lambda0 = 0.7, J_s = 0.8 kg m^2
+// (tests/support/canopen_plant_log.cpp).
+const std::string kDrives = std::string(WTSIM_SOURCE_DIR) + "/config/drives/";
+
+class IdentifyCandump : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("wtsim-identify-candump-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    const auto r = run_process({WTSIM_PLANT_LOG_BIN, log(), kDrives + "wtsim-emulated.yaml",
+                                kDrives + "wtsim-emulated-generator.yaml"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_THAT(r.out, HasSubstr("k0 3\nlambda 0.7\ninertia_kgm2 0.8\n"));
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static std::string log() { return (dir_ / "bus.log").string(); }
+  static std::string write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return (dir_ / name).string();
+  }
+  // The drive file with one text replaced.
+  static std::string drive_file_with(const std::string& name, const std::string& from,
+                                     const std::string& to) {
+    std::string text = slurp(kDrives + "wtsim-emulated.yaml");
+    const std::size_t at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+    return write(name, text);
+  }
+  static inline fs::path dir_;
+};
+
+void expect_the_plant(const nlohmann::json& j) {
+  EXPECT_EQ(j["k0"].get<int>(), 3);
+  EXPECT_LE(std::abs(j["lambda"].get<double>() - 0.7), 0.02) << j["lambda"];
+  EXPECT_LE(std::abs(j["inertia_kgm2"].get<double>() / 0.8 - 1.0), 0.01) << j["inertia_kgm2"];
+  EXPECT_TRUE(j["determined"].get<bool>());
+}
+
+TEST_F(IdentifyCandump, DecodesTheBusWithTheDriveFiles) {
+  auto r =
+      run_process({WTSIM_BIN, "identify", log(), "--drive-file", kDrives + "wtsim-emulated.yaml",
+                   "--generator-file", kDrives + "wtsim-emulated-generator.yaml", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  expect_the_plant(j);
+  EXPECT_NEAR(j["period_s"].get<double>(), 0.04, 1e-9);
+  EXPECT_GE(j["cycles"].get<int>(), 1400);
+  // The start-up and the stop (controlword not 0x000F) are left out; the drives report what the
+  // shaft gets, so the check against the applied torque passes.
+  EXPECT_GT(j["excluded"]["faulted"].get<int>(), 0);
+  ASSERT_TRUE(j["applied_mismatch_rms_nm"].is_number());
+  EXPECT_LT(j["applied_mismatch_rms_nm"].get<double>(), 1e-9);
+  // The scenario names the same files (can.drive_file, can.generator_file, commanded).
+  r = run_process({WTSIM_BIN, "identify", log(), "--scenario",
+                   std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto k = nlohmann::json::parse(r.out);
+  expect_the_plant(k);
+  EXPECT_EQ(k["lambda"], j["lambda"]);
+  EXPECT_EQ(k["inertia_kgm2"], j["inertia_kgm2"]);
+  // Without the generator the net command is the drive's alone: not this plant.
+  r = run_process(
+      {WTSIM_BIN, "identify", log(), "--drive-file", kDrives + "wtsim-emulated.yaml", "--json"});
+  EXPECT_NE(r.exit_code, 0);
+}
+
+TEST_F(IdentifyCandump, RefusesLogsItCannotDecode) {
+  const std::string drive = kDrives + "wtsim-emulated.yaml";
+  const std::string gen = kDrives + "wtsim-emulated-generator.yaml";
+  // A candump log without the drive files.
+  auto r = run_process({WTSIM_BIN, "identify", log()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("a candump log; decoding it needs the drive file"));
+  // No SYNC in the file.
+  std::ifstream in(log());
+  std::string line, no_sync, head;
+  for (int n = 0; std::getline(in, line); ++n) {
+    if (line.find(" 080#") == std::string::npos) no_sync += line + "\n";
+    if (n < 400) head += line + "\n";
+  }
+  std::string f = write("no-sync.log", no_sync);
+  r = run_process({WTSIM_BIN, "identify", f, "--drive-file", drive, "--generator-file", gen});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr(f + ": no SYNC (0x080) in the log"));
+  // A drive file of another node.
+  const std::string node5 = drive_file_with("node5.yaml", "node_id: 1", "node_id: 5");
+  r = run_process({WTSIM_BIN, "identify", log(), "--drive-file", node5, "--generator-file", gen});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("no TPDO1 0x185 of the drive (node 5) in the log"));
+  const std::string gen9 = write("gen9.yaml", [&] {
+    std::string t = slurp(gen);
+    t.replace(t.find("node_id: 2"), 10, "node_id: 9");
+    return t;
+  }());
+  r = run_process({WTSIM_BIN, "identify", log(), "--drive-file", drive, "--generator-file", gen9});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("no PDO of the generator (node 9"));
+  // A PDO mapping other than the default.
+  const std::string remapped =
+      drive_file_with("remapped.yaml", "pdo_mapping: default",
+                      "pdo_mapping: {rpdo1: [{index: 24640, bits: 16}, {index: 24689, bits: 16}], "
+                      "tpdo1: [{index: 24641, bits: 16}, {index: 24684, bits: 32}]}");
+  r = run_process({WTSIM_BIN, "identify", log(), "--drive-file", remapped});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr(remapped + " (node 1): its pdo_mapping is configured otherwise"));
+  // A malformed line, and a PDO of the wrong length: file:line.
+  f = write("bad-line.log", head + "(12.000000) vcan0 18G#00\n");
+  r = run_process({WTSIM_BIN, "identify", f, "--drive-file", drive});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr(f + ":401: frame '18G#00': the id is not hex"));
+  f = write("short-pdo.log", head + "(12.000000) vcan0 181#0000\n");
+  r = run_process({WTSIM_BIN, "identify", f, "--drive-file", drive});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr(f + ":401: TPDO1 0x181 of the drive (node 1) has 2 bytes"));
+  // The drive files are for a candump log only.
+  const auto csv = write("tiny.csv", "time_s,speed_radps,flags,command_nm\n0,0,0,0\n");
+  r = run_process({WTSIM_BIN, "identify", csv, "--drive-file", drive});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("not a candump log"));
+}
+
 }  // namespace

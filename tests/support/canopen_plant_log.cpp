@@ -19,7 +19,6 @@
 #include <cinttypes>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <deque>
 #include <exception>
 #include <iostream>
@@ -210,7 +209,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    return run(argv[1], argv[2], argv[3], argc == 5 ? std::atoi(argv[4]) : 1500);
+    return run(argv[1], argv[2], argv[3], argc == 5 ? std::stoi(argv[4]) : 1500);
   } catch (const std::exception& e) {
     std::cerr << "wtsim_canopen_plant_log: " << e.what() << "\n";
     return 1;

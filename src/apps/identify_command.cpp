@@ -648,7 +648,8 @@ void add_identify_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "identify",
       "Identify the bench plant (k0, lambda, inertia, viscous friction) from a run's telemetry "
-      "CSV, with confidence intervals; refuses data that cannot determine it (exit 1)");
+      "CSV or candump bus log, with confidence intervals; refuses data that cannot determine it "
+      "(exit 1)");
   cmd->add_option("run", o->run,
                   "telemetry CSV (wtsim simulate --out, wtsim-controller --telemetry), or a "
                   "candump -L log of the bus (told apart by content), decoded with the drive "

@@ -131,7 +131,6 @@ bool ControllerNode::finish_cycle(double t, control::ControlRecord& rec,
                                   std::int64_t now_ns) noexcept {
   std::array<std::int16_t, canopen::kMasterMaxNodes> targets{};
   if (!master_.ready()) {
-    take_events(t);
     finish_startup_cycle(now_ns);
     return false;
   }
@@ -169,7 +168,7 @@ bool ControllerNode::finish_cycle(double t, control::ControlRecord& rec,
 }
 
 void ControllerNode::finish_startup_cycle(std::int64_t now_ns) noexcept {
-  if (event_count_ == 0) take_events(0.0);
+  take_events(0.0);  // nothing is raised into the core before the master is ready
   const std::array<std::int16_t, canopen::kMasterMaxNodes> zero{};
   master_.finish_cycle(std::span<const std::int16_t>(zero.data(), master_.node_count()), now_ns);
   flush();

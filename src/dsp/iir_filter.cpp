@@ -1,5 +1,6 @@
 #include "wtsim/dsp/iir_filter.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -15,12 +16,40 @@ IirFilter::IirFilter(const TransferFunction& tf) {
     throw std::invalid_argument("filter order " + std::to_string(tf.order()) +
                                 " exceeds the capacity " + std::to_string(kMaxOrder));
   }
-  order_ = tf.order();
-  for (std::size_t i = 0; i < tf.num().size(); ++i) b_[i] = tf.num()[i];
-  for (std::size_t i = 0; i < tf.den().size(); ++i) a_[i] = tf.den()[i];  // a_[0] == 1
-  const double g = tf.dc_gain();
-  dc_finite_ = std::isfinite(g);
-  dc_gain_ = dc_finite_ ? g : 0.0;
+  assign(tf.num(), tf.den());  // den[0] == 1, all finite: a TransferFunction's invariants
+}
+
+bool IirFilter::assign(std::span<const double> num, std::span<const double> den) noexcept {
+  if (den.empty() || num.empty() || num.size() > kMaxOrder + 1 || den.size() > kMaxOrder + 1 ||
+      den[0] == 0.0 || !std::isfinite(den[0])) {
+    return false;
+  }
+  for (double c : num) {
+    if (!std::isfinite(c)) return false;
+  }
+  for (double c : den) {
+    if (!std::isfinite(c)) return false;
+  }
+  b_.fill(0.0);
+  a_.fill(0.0);
+  const double a0 = den[0];
+  double nsum = 0.0, dsum = 0.0;
+  for (std::size_t i = 0; i < num.size(); ++i) nsum += b_[i] = num[i] / a0;
+  for (std::size_t i = 0; i < den.size(); ++i) dsum += a_[i] = den[i] / a0;
+  // The order: the highest non-zero coefficient of either.
+  std::size_t n = std::max(num.size(), den.size()) - 1;
+  while (n > 0 && b_[n] == 0.0 && a_[n] == 0.0) --n;
+  order_ = n;
+  // H(1) = sum b / sum a: finite unless the denominator vanishes there (TransferFunction's rule).
+  dc_finite_ = dsum != 0.0;
+  dc_gain_ = dc_finite_ ? nsum / dsum : 0.0;
+  reset();
+  return true;
+}
+
+TransferFunction IirFilter::transfer_function() const {
+  return {Poly(b_.begin(), b_.begin() + static_cast<std::ptrdiff_t>(order_) + 1),
+          Poly(a_.begin(), a_.begin() + static_cast<std::ptrdiff_t>(order_) + 1)};
 }
 
 void IirFilter::reset() noexcept {

@@ -8,10 +8,18 @@ namespace wtsim::model {
 using dsp::Poly;
 using dsp::TransferFunction;
 
+bool delay_polynomial(int k0, double lambda0, std::span<double> out) noexcept {
+  const auto n = static_cast<std::size_t>(k0) + 3;
+  if (k0 < 0 || out.size() < n) return false;
+  for (std::size_t i = 0; i < n; ++i) out[i] = 0.0;
+  out[n - 2] = 1.0 - lambda0;
+  out[n - 1] = lambda0;
+  return true;
+}
+
 Poly delay_polynomial(int k0, double lambda0) {
   Poly p(static_cast<std::size_t>(k0) + 3, 0.0);
-  p[static_cast<std::size_t>(k0) + 1] = 1.0 - lambda0;
-  p[static_cast<std::size_t>(k0) + 2] = lambda0;
+  delay_polynomial(k0, lambda0, p);
   return dsp::poly_trim(p);
 }
 

@@ -14,9 +14,11 @@
 //
 //   D(z) = J_s z^n / (J_t z^n - (J_t - J_s)((1 - lambda0) z + lambda0)) = (1/M) / (1 - c P(z))
 //
-// with n = k0 + 2 and c = 1 - 1/M. F and K are designed once as TransferFunctions and run as
-// fixed-capacity IirFilters.
+// with n = k0 + 2 and c = 1 - 1/M. F and K are designed in closed form (design_filters) and run as
+// fixed-capacity IirFilters, so that a redesign in the loop (self-tuning) is real-time safe.
 
+#include <array>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -39,6 +41,17 @@ std::optional<StrategyKind> parse_strategy(std::string_view name);
 
 // D(z) of eq. 6 (any lambda0) and, in its consistent form, eq. 10.
 dsp::TransferFunction deviation_filter(const model::CompensationDesign& d);
+
+// The coefficients of F and K by the table above, in z^-1 (F = f_num/f_den, K = k_num/k_den):
+// the one place the strategies are designed, at configuration and, real-time safe, when the
+// loop is redesigned (Strategy::redesign). False for a design model::check refuses.
+struct StrategyFilters {
+  static constexpr std::size_t kCapacity = dsp::IirFilter::kMaxOrder + 1;
+  std::array<double, kCapacity> f_num{}, f_den{}, k_num{}, k_den{};
+  std::size_t f_num_len = 1, f_den_len = 1, k_num_len = 1, k_den_len = 1;
+};
+bool design_filters(StrategyKind kind, const model::CompensationDesign& d,
+                    StrategyFilters& out) noexcept;
 
 class Strategy {
  public:
@@ -76,29 +89,31 @@ class Strategy {
   // returns u, and the plant holding u since before it keeps it there.
   void reset(double delta_torque_nm, double speed_radps) noexcept;
 
+  // Real-time safe. Redesigns F and K for d (the same kind; its period) and primes them in the
+  // steady state under delta_torque_nm, as reset() does, but keeps the measured speed history:
+  // the next step measures the shaft's true acceleration. False, and nothing changed, for a
+  // design model::check refuses, another period, or a strategy built from explicit F and K.
+  bool redesign(const model::CompensationDesign& d, double delta_torque_nm) noexcept;
+
   // The acceleration measured by the last step.
   double acceleration() const noexcept { return acceleration_; }
 
   StrategyKind kind() const { return kind_; }
+  // The design in effect (the last redesign's).
   const model::CompensationDesign& design() const { return design_; }
-  const dsp::TransferFunction& feedforward() const { return f_tf_; }
-  const dsp::TransferFunction& feedback() const { return k_tf_; }
+  // F and K in effect, as transfer functions (allocate: not real-time code).
+  dsp::TransferFunction feedforward() const { return f_.transfer_function(); }
+  dsp::TransferFunction feedback() const { return k_.transfer_function(); }
   // a/Delta T of the bench under this strategy, composed with the transfer-function algebra
   // from G_a, F and K (unreduced: the poles include those of F).
   dsp::TransferFunction closed_loop() const;
 
-  struct Pair {
-    dsp::TransferFunction f;
-    dsp::TransferFunction k;
-  };
-
  private:
-  Strategy(StrategyKind kind, const model::CompensationDesign& d, Pair&& fk);
+  void prime(double delta_torque_nm) noexcept;  // F and K in their steady state
 
   StrategyKind kind_;
   model::CompensationDesign design_;
-  dsp::TransferFunction f_tf_;
-  dsp::TransferFunction k_tf_;
+  bool designed_ = false;  // F and K by design_filters: redesign allowed
   dsp::IirFilter f_;
   dsp::IirFilter k_;
   double inv_period_;

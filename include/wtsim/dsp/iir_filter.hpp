@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cstddef>
+#include <span>
 
 #include "wtsim/dsp/transfer_function.hpp"
 
@@ -31,6 +32,13 @@ class IirFilter {
     }
     return y;
   }
+
+  // Real-time safe: new coefficients num(z^-1)/den(z^-1) (den[0] != 0; normalised to 1), all
+  // states zero. False, the filter unchanged, when the order exceeds kMaxOrder, den is empty or
+  // den[0] is zero, or a coefficient is not finite.
+  bool assign(std::span<const double> num, std::span<const double> den) noexcept;
+  // The filter's transfer function (allocates: not real-time code).
+  TransferFunction transfer_function() const;
 
   // Real-time safe: all states zero (the response to a zero input history).
   void reset() noexcept;

@@ -30,6 +30,14 @@ struct CompensationDesign {
 // Largest k0 whose filters (order k0 + 2) fit the fixed-capacity run-time filter.
 inline constexpr int kMaxDelayCycles = 62;
 
+// The first invalid parameter of a design: its name, the value found and the range expected.
+struct DesignViolation {
+  const char* name;
+  double value;
+  const char* expected;
+};
+// Real-time safe: false, and *first filled when given, for a design validate() refuses.
+bool check(const CompensationDesign& d, DesignViolation* first = nullptr) noexcept;
 // Throws ParameterError naming the first invalid parameter.
 void validate(const CompensationDesign& d);
 

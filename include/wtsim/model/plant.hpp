@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cstddef>
+#include <span>
 
 #include "wtsim/dsp/iir_filter.hpp"
 #include "wtsim/dsp/transfer_function.hpp"
@@ -18,6 +19,9 @@ namespace wtsim::model {
 
 // P(z), the delay-and-hold polynomial; P(1) = 1.
 dsp::Poly delay_polynomial(int k0, double lambda0);
+// Real-time safe: the same coefficients into out (k0 + 3 of them: z^0 .. z^-(k0+2), the last
+// two the taps). False, out untouched, when out is shorter.
+bool delay_polynomial(int k0, double lambda0, std::span<double> out) noexcept;
 // P(z)/J: the acceleration of inertia J fed through the bench's delay and hold.
 dsp::TransferFunction delayed_acceleration(const CompensationDesign& d, double inertia_kgm2);
 // G_a = P/J_s, the bench's acceleration response to its net torque command.

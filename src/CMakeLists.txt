@@ -5,8 +5,9 @@
 #                model -> can (frames, transports) -> canopen -> bench
 #                         can -> socketcan (Linux)   canopen -> config (drive files)   rt
 #
-# (io, the atomic file writer, stands apart: campaign and apps use it; so does ident, the plant
-# identification, on dsp only: apps feed it the telemetry they read.)
+# (io, the atomic file writer, stands apart: campaign and apps use it. ident, the plant
+# identification, is on dsp only: control's self-tuning runs its recursive estimator, apps feed
+# its batch estimate the telemetry they read.)
 
 # A layer's public headers are include/wtsim/<area>/; a target sees them through a directory of
 # its own in the build tree that holds only that area (a symbolic link), and the areas of the
@@ -31,7 +32,7 @@ wtsim_layer(wtsim_dsp dsp)
 target_link_libraries(wtsim_dsp PUBLIC Eigen3::Eigen)
 
 # The plant's identification from a run's telemetry: least squares, Eigen through dsp; no file.
-add_library(wtsim_ident STATIC ident/identify.cpp)
+add_library(wtsim_ident STATIC ident/identify.cpp ident/recursive.cpp)
 wtsim_layer(wtsim_ident ident)
 target_link_libraries(wtsim_ident PUBLIC wtsim_dsp)
 
@@ -43,9 +44,10 @@ target_link_libraries(wtsim_model PUBLIC wtsim_dsp)
 
 add_library(wtsim_control STATIC
   control/strategy.cpp control/analysis.cpp control/protection.cpp control/controller_core.cpp
-  control/telemetry.cpp)
+  control/telemetry.cpp control/excitation.cpp control/self_tuning.cpp)
 wtsim_layer(wtsim_control control)
-target_link_libraries(wtsim_control PUBLIC wtsim_model)
+# ident: the self-tuning's recursive estimator.
+target_link_libraries(wtsim_control PUBLIC wtsim_model wtsim_ident)
 
 add_library(wtsim_emulator STATIC emulator/emulator_core.cpp)
 wtsim_layer(wtsim_emulator emulator)

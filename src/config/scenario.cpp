@@ -2,6 +2,7 @@
 
 #include "wtsim/config/drive_file.hpp"
 #include "wtsim/config/yaml_reader.hpp"
+#include "wtsim/ident/recursive.hpp"
 #include "wtsim/model/aero.hpp"
 
 namespace wtsim::config {
@@ -161,14 +162,37 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   delay.finish();
   bench.finish();
 
+  control::ControllerConfig& cc = s.controller;
   const MapReader comp = doc.map("compensation");
   const std::string strategy =
       comp.choice("strategy", {"none", "conventional", "corrector", "suppressor"});
   s.controller.strategy = *control::parse_strategy(strategy);
   d.multiple = comp.number("multiple", Range{1.0, 1e4});
+  control::SelfTuningConfig& tu = s.controller.tuning;
+  tu.mode = *control::parse_design_mode(comp.choice(
+      "design", {"configured", "identified", "tracking"}, std::string(to_string(tu.mode))));
+  if (auto t = comp.optional_map("tuning")) {
+    tu.k0_min = t->integer("k0_min", 0, model::kMaxDelayCycles, tu.k0_min);
+    tu.k0_max = t->integer("k0_max", tu.k0_min,
+                           std::min(model::kMaxDelayCycles, tu.k0_min + ident::kMaxCandidates - 1),
+                           tu.k0_max);
+    tu.forgetting = t->number("forgetting", Range{0.9, 1.0, true, true}, tu.forgetting);
+    tu.estimate_friction = t->boolean("estimate_friction", tu.estimate_friction);
+    tu.min_rows = static_cast<std::size_t>(
+        t->integer("min_rows", 20, 1000000, static_cast<int>(tu.min_rows)));
+    tu.max_lambda_half_width =
+        t->number("max_lambda_half_width", Range{0.0, 1.0, false, true}, tu.max_lambda_half_width);
+    tu.max_inertia_rel_half_width = t->number(
+        "max_inertia_rel_half_width", Range{0.0, 1.0, false, true}, tu.max_inertia_rel_half_width);
+    tu.delay_tolerance_cycles =
+        t->number("delay_tolerance_cycles", Range{0.0, 10.0}, tu.delay_tolerance_cycles);
+    tu.inertia_tolerance = t->number("inertia_tolerance", Range{0.0, 1.0}, tu.inertia_tolerance);
+    tu.min_interval_s = t->number("min_interval_s", non_negative(), tu.min_interval_s);
+    tu.switch_ramp_s = t->number("switch_ramp_s", Range{0.0, 600.0}, tu.switch_ramp_s);
+    t->finish();
+  }
   comp.finish();
 
-  control::ControllerConfig& cc = s.controller;
   const MapReader input = doc.map("input");
   const std::string type = input.choice("type", {"wind", "torque_sine"});
   cc.input = type == "wind" ? control::ControllerConfig::Input::kWind
@@ -201,6 +225,30 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     s.wind = read_wind(*w, s.duration_s);
   } else if (!sine) {
     doc.fail("wind", "a mapping (required with input.type wind)");
+  }
+
+  // The identification's excitation, added to the compensated command in its window.
+  control::ExcitationConfig& x = cc.excitation;
+  if (auto id = doc.optional_map("identification")) {
+    x.kind = *control::parse_excitation(id->choice("excitation", {"prbs", "multisine"}));
+    x.amplitude_nm = id->number("amplitude_nm", Range{0.0, 1e6, false, true});
+    x.start_s = id->number("start_s", Range{0.0, s.duration_s, true, false}, x.start_s);
+    x.duration_s = id->number("duration_s", Range{0.0, s.duration_s - x.start_s, false, true});
+    x.prbs_order = id->integer("prbs_order", 2, 24, x.prbs_order);
+    x.prbs_hold_cycles = id->integer("prbs_hold_cycles", 1, 1000, x.prbs_hold_cycles);
+    x.components = id->integer("components", 1, control::Excitation::kMaxComponents, x.components);
+    const double nyquist = 0.5 / d.period_s;
+    x.max_frequency_hz = id->number("max_frequency_hz", Range{0.0, nyquist, false, true},
+                                    std::min(x.max_frequency_hz, nyquist));
+    x.min_frequency_hz = id->number("min_frequency_hz", Range{0.0, x.max_frequency_hz, false, true},
+                                    std::min(x.min_frequency_hz, x.max_frequency_hz));
+    x.seed =
+        static_cast<std::uint32_t>(id->integer("seed", 0, 2147483647L, static_cast<int>(x.seed)));
+    id->finish();
+  } else if (tu.mode == control::DesignMode::kIdentified) {
+    doc.fail("identification",
+             "an identification block (excitation, amplitude_nm, duration_s): compensation.design "
+             "identified starts with that phase");
   }
 
   if (auto r = doc.optional_map("reference")) {

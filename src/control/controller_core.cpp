@@ -1,5 +1,8 @@
 #include "wtsim/control/controller_core.hpp"
 
+#include "wtsim/control/telemetry.hpp"
+
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -12,7 +15,8 @@ ControllerCore::ControllerCore(const ControllerConfig& c, const model::Turbine* 
       turbine_(turbine),
       wind_(wind),
       strategy_(c.strategy, c.design),
-      protection_(c.protection, c.design.period_s, c.design.shaft_inertia_kgm2) {
+      protection_(c.protection, c.design.period_s, c.design.shaft_inertia_kgm2),
+      tuning_(c.tuning, c.excitation, c.design) {
   if (c.input == ControllerConfig::Input::kWind && (turbine == nullptr || wind == nullptr)) {
     throw std::invalid_argument("the wind input needs a turbine and a wind model");
   }
@@ -27,8 +31,13 @@ double ControllerCore::delta_torque(double t, double speed_radps) const noexcept
 }
 
 void ControllerCore::reset(double t0, double speed0) noexcept {
-  strategy_.reset(delta_torque(t0, speed0), speed0);
+  const double dt = delta_torque(t0, speed0);
+  if (!(strategy_.design() == c_.design)) strategy_.redesign(c_.design, dt);
+  strategy_.reset(dt, speed0);
   protection_.reset(speed0);
+  tuning_.reset();
+  last_u_ = strategy_.steady_state(dt).command_nm;
+  offset_ = offset_step_ = 0.0;
 }
 
 bool ControllerCore::reset_fault(double t) noexcept {
@@ -36,7 +45,10 @@ bool ControllerCore::reset_fault(double t) noexcept {
   // The steady state at the present operating point: no history from before the fault (a NaN
   // in a filter state included) reaches the next command.
   const double w = protection_.held().speed_radps;
-  strategy_.reset(delta_torque(t, w), w);
+  const double dt = delta_torque(t, w);
+  strategy_.reset(dt, w);
+  last_u_ = strategy_.steady_state(dt).command_nm;
+  offset_ = offset_step_ = 0.0;
   reset_pending_ = true;
   return true;
 }
@@ -64,7 +76,29 @@ model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh,
   model::CommandMsg cmd;
   bool sent = false;
   if (!protection_.faulted()) {
-    const double u = strategy_.step(rec.delta_torque_nm, w);
+    double u = 0.0;
+    if (const model::CompensationDesign* next = tuning_.due(t); next != nullptr) {
+      const bool switched = strategy_.redesign(*next, rec.delta_torque_nm);
+      tuning_.switched(t, switched);
+      u = strategy_.step(rec.delta_torque_nm, w);
+      if (switched && std::isfinite(u)) {
+        // Bumpless: from the last command, the offset ramps to zero over switch_ramp_s, and no
+        // faster than half the rate limit.
+        rec.flags |= kRecordRedesigned;
+        offset_ = last_u_ - u;
+        const double period = c_.design.period_s;
+        offset_step_ = std::abs(offset_) * period / std::max(c_.tuning.switch_ramp_s, period);
+        offset_step_ = std::min(offset_step_, 0.5 * c_.protection.torque_rate_limit_nmps * period);
+      }
+    } else {
+      u = strategy_.step(rec.delta_torque_nm, w);
+    }
+    u += offset_;
+    offset_ = offset_ > 0.0 ? std::max(0.0, offset_ - offset_step_)
+                            : std::min(0.0, offset_ + offset_step_);
+    last_u_ = u;
+    if (tuning_.excitation_signal().active(t)) rec.flags |= kRecordExcited;
+    u += tuning_.excitation(t);
     rec.accel_radps2 = strategy_.acceleration();
     const double drive = u + generator;
     if (!std::isfinite(rec.wind_mps) || !std::isfinite(rec.aero_torque_nm) ||
@@ -84,6 +118,7 @@ model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh,
   rec.drive_torque_nm = cmd.drive_torque_nm;
   rec.generator_torque_nm = cmd.generator_torque_nm;
   rec.command_nm = cmd.drive_torque_nm - cmd.generator_torque_nm;
+  tuning_.observe(cycle_sample(rec));
   if (reset_pending_) {
     cmd.control |= model::kControlResetFault;
     reset_pending_ = false;

@@ -19,4 +19,16 @@ int format_control_record(const control::ControlRecord& r, char* buf, std::size_
                        static_cast<int>(fault.size()), fault.data());
 }
 
+ident::CycleSample cycle_sample(const ControlRecord& r) noexcept {
+  ident::CycleSample c;
+  c.time_s = r.time_s;
+  c.speed_radps = r.speed_radps;
+  c.command_nm = r.command_nm;
+  c.feedback_held = (r.flags & kRecordFeedbackHeld) != 0;
+  c.limited = (r.flags & kRecordLimited) != 0;
+  c.faulted = (r.flags & kRecordFaulted) != 0;
+  c.applied_nm = r.applied_torque_nm;
+  return c;
+}
+
 }  // namespace wtsim::control

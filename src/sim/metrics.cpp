@@ -146,6 +146,43 @@ json or_null(bool present, const json& v) {
   return present ? v : json(nullptr);
 }
 
+json design_json(const DesignRecord& d) {
+  return {{"k0", d.k0},
+          {"lambda", d.lambda},
+          {"inertia_kgm2", d.inertia_kgm2},
+          {"multiple", d.multiple}};
+}
+DesignRecord design_from_json(const json& j) {
+  return {j.at("k0").get<int>(), j.at("lambda").get<double>(), j.at("inertia_kgm2").get<double>(),
+          j.at("multiple").get<double>()};
+}
+json estimate_json(const std::optional<EstimateRecord>& e) {
+  if (!e) return nullptr;
+  return {{"source", e->source},
+          {"determined", e->determined},
+          {"refusal", e->refusal},
+          {"k0", e->k0},
+          {"lambda", e->lambda},
+          {"inertia_kgm2", e->inertia_kgm2},
+          {"viscous_friction_nms", e->viscous_friction_nms},
+          {"lambda_half_width", e->lambda_half_width},
+          {"inertia_half_width", e->inertia_half_width}};
+}
+std::optional<EstimateRecord> estimate_from_json(const json& j) {
+  if (j.is_null()) return std::nullopt;
+  EstimateRecord e;
+  e.source = j.at("source").get<std::string>();
+  e.determined = j.at("determined").get<bool>();
+  e.refusal = j.at("refusal").get<std::string>();
+  e.k0 = j.at("k0").get<int>();
+  e.lambda = j.at("lambda").get<double>();
+  e.inertia_kgm2 = j.at("inertia_kgm2").get<double>();
+  e.viscous_friction_nms = j.at("viscous_friction_nms").get<double>();
+  e.lambda_half_width = j.at("lambda_half_width").get<double>();
+  e.inertia_half_width = j.at("inertia_half_width").get<double>();
+  return e;
+}
+
 }  // namespace
 
 void to_json(json& j, const Metrics& m) {
@@ -166,6 +203,18 @@ void to_json(json& j, const Metrics& m) {
     const std::optional<double> v = m.deviations ? f.get(*m.deviations) : std::nullopt;
     j[f.key] = v ? json(*v) : json(nullptr);
   }
+  if (!m.tuning) {
+    j["tuning"] = nullptr;
+    return;
+  }
+  const Tuning& t = *m.tuning;
+  j["tuning"] = {{"mode", t.mode},
+                 {"configured", design_json(t.configured)},
+                 {"used", design_json(t.used)},
+                 {"redesigns", t.redesigns},
+                 {"redesigned_at_s", t.redesigned_at_s},
+                 {"estimate", estimate_json(t.estimate)},
+                 {"identification", estimate_json(t.identification)}};
 }
 
 void from_json(const json& j, Metrics& m) {
@@ -188,6 +237,17 @@ void from_json(const json& j, Metrics& m) {
   m.evaluated_cycles = j.at("evaluated_cycles").get<int>();
   const json& c = j.at("counters");
   for (const CounterField& f : kCounterFields) m.*f.value = c.at(f.key).get<std::uint64_t>();
+  if (j.contains("tuning") && !j.at("tuning").is_null()) {  // absent in results before it
+    const json& tj = j.at("tuning");
+    Tuning& t = m.tuning.emplace();
+    t.mode = tj.at("mode").get<std::string>();
+    t.configured = design_from_json(tj.at("configured"));
+    t.used = design_from_json(tj.at("used"));
+    t.redesigns = tj.at("redesigns").get<std::uint32_t>();
+    t.redesigned_at_s = tj.at("redesigned_at_s").get<std::vector<double>>();
+    t.estimate = estimate_from_json(tj.at("estimate"));
+    t.identification = estimate_from_json(tj.at("identification"));
+  }
   if (j.at("acc_dev_rms").is_null()) return;
   Deviations& d = m.deviations.emplace();
   for (const DeviationField& f : kDeviationFields) {

@@ -2,6 +2,8 @@
 
 #include <malloc.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -361,7 +363,82 @@ RunResult run_offline(const BenchConfig& s) {
                   &tel.ref_aligned_speed,
                   &tel.ref_aligned_accel};
   m = compute_metrics(in, std::move(m));
+  m.tuning = tuning_record(controller, tel.records);
   return r;
+}
+
+ident::Result identify_window(std::span<const control::ControlRecord> records,
+                              const control::ControllerConfig& cc) {
+  const control::ExcitationConfig& x = cc.excitation;
+  const double from = x.start_s - (cc.tuning.k0_max + 2) * cc.design.period_s;
+  const double eps = 1e-6 * cc.design.period_s;
+  std::vector<ident::CycleSample> samples;
+  for (const control::ControlRecord& r : records) {
+    if (r.time_s >= from - eps && r.time_s < x.end_s() - eps) {
+      samples.push_back(control::cycle_sample(r));
+    }
+  }
+  ident::IdentifyOptions o;
+  o.k0_min = cc.tuning.k0_min;
+  o.k0_max = cc.tuning.k0_max;
+  o.period_s = cc.design.period_s;
+  return ident::identify(samples, o);
+}
+
+namespace {
+
+DesignRecord design_record(const model::CompensationDesign& d) {
+  return {d.delay_cycles, d.delay_fraction, d.shaft_inertia_kgm2, d.multiple};
+}
+
+}  // namespace
+
+std::optional<Tuning> tuning_record(const control::ControllerCore& core,
+                                    std::span<const control::ControlRecord> records) {
+  const control::ControllerConfig& cc = core.config();
+  const control::SelfTuning& st = core.tuning();
+  const bool window = cc.excitation.enabled();
+  if (cc.tuning.mode == control::DesignMode::kConfigured && !window) return std::nullopt;
+  Tuning t;
+  t.mode = std::string(control::to_string(cc.tuning.mode));
+  t.configured = design_record(cc.design);
+  t.used = design_record(st.design());
+  const control::SelfTuningStats& ss = st.stats();
+  t.redesigns = ss.redesigns;
+  for (std::uint32_t i = 0; i < std::min<std::uint32_t>(ss.redesigns, ss.kMaxLogged); ++i) {
+    t.redesigned_at_s.push_back(ss.log[i].time_s);
+  }
+  if (cc.tuning.mode != control::DesignMode::kConfigured) {
+    const ident::RecursiveEstimate& e =
+        cc.tuning.mode == control::DesignMode::kIdentified ? ss.identification : ss.last;
+    EstimateRecord& r = t.estimate.emplace();
+    r.source = "recursive";
+    r.determined = st.determined(e);
+    r.refusal = e.valid ? (r.determined ? "none" : "not_determined") : "too_short";
+    r.k0 = e.k0;
+    r.lambda = e.lambda;
+    r.inertia_kgm2 = e.inertia_kgm2;
+    r.viscous_friction_nms = e.viscous_friction_nms;
+    r.lambda_half_width = e.lambda_half_width;
+    r.inertia_half_width = e.inertia_half_width;
+  }
+  if (window) {
+    const ident::Result b = identify_window(records, cc);
+    EstimateRecord& r = t.identification.emplace();
+    r.source = "batch";
+    r.determined = b.ok();
+    r.refusal = std::string(ident::to_string(b.refusal));
+    if (b.estimate) {
+      const ident::Estimate& e = *b.estimate;
+      r.k0 = e.k0;
+      r.lambda = e.lambda;
+      r.inertia_kgm2 = e.inertia_kgm2;
+      r.viscous_friction_nms = e.viscous_friction_nms;
+      r.lambda_half_width = (e.lambda_ci.high - e.lambda_ci.low) / 2.0;
+      r.inertia_half_width = (e.inertia_ci.high - e.inertia_ci.low) / 2.0;
+    }
+  }
+  return t;
 }
 
 void keep_freed_memory_between_runs() {

@@ -6,11 +6,15 @@
 //   command: generator torque T_g/n_s, drive torque u_k + T_g/n_s (so drive - generator = u_k);
 //            T_g the generator law's, or the generator's own (measured) when it has a controller
 //            through the protective logic (protection.hpp): limits, trips, the fault ramp
+//   u_k is the strategy's, plus the identification's excitation in its window (excitation.hpp),
+//   and, after a redesign (self_tuning.hpp), the bumpless transfer's decaying offset
 //
 // With the linear test input (torque_sine) Delta T = offset + A sin(2 pi f t) and no turbine.
 // Real-time safe after construction.
 
+#include "wtsim/control/excitation.hpp"
 #include "wtsim/control/protection.hpp"
+#include "wtsim/control/self_tuning.hpp"
 #include "wtsim/control/strategy.hpp"
 #include "wtsim/model/drive_messages.hpp"
 #include "wtsim/model/turbine.hpp"
@@ -32,12 +36,18 @@ struct ControllerConfig {
   // torque it reports (FeedbackMsg::generator_torque_nm) instead of the generator law's, and the
   // command's generator torque is only what the law would have asked (not sent).
   bool generator_measured = false;
+  // The identification's excitation (the scenario's identification block), and how the design
+  // is chosen (compensation.design).
+  ExcitationConfig excitation;
+  SelfTuningConfig tuning;
 };
 
 // Record flags.
 inline constexpr std::uint8_t kRecordFeedbackHeld = 0x01;  // no good feedback: last one held
 inline constexpr std::uint8_t kRecordLimited = 0x02;       // torque or rate limit active
 inline constexpr std::uint8_t kRecordFaulted = 0x04;       // latched fault: ramping or stopped
+inline constexpr std::uint8_t kRecordExcited = 0x08;       // the excitation's window
+inline constexpr std::uint8_t kRecordRedesigned = 0x10;    // the loop was redesigned this cycle
 
 // One cycle's telemetry, the same columns offline and in real time.
 struct ControlRecord {
@@ -63,8 +73,9 @@ class ControllerCore {
   // Delta T at time t and shaft speed omega.
   double delta_torque(double t, double speed_radps) const noexcept;
   // Real-time safe. Starts at the operating point (t0, omega0) in the steady state of the
-  // compensated loop under Delta T(t0, omega0) (Strategy::reset), and clears every protective
-  // counter (not a latched fault: see reset_fault).
+  // compensated loop under Delta T(t0, omega0) (Strategy::reset) with the configured design,
+  // clears every protective counter (not a latched fault: see reset_fault) and restarts the
+  // self-tuning.
   void reset(double t0, double speed0) noexcept;
   // Real-time safe. One cycle: fresh says whether fb is this cycle's feedback (otherwise the last
   // good one is held). The command is what goes on the bus.
@@ -90,6 +101,7 @@ class ControllerCore {
 
   const ControllerConfig& config() const { return c_; }
   const Strategy& strategy() const { return strategy_; }
+  const SelfTuning& tuning() const { return tuning_; }
 
  private:
   ControllerConfig c_;
@@ -97,6 +109,10 @@ class ControllerCore {
   const model::Wind* wind_;
   Strategy strategy_;
   Protection protection_;
+  SelfTuning tuning_;
+  double last_u_ = 0.0;  // the last compensated command (without the excitation)
+  double offset_ = 0.0;  // the bumpless transfer's, ramping to zero
+  double offset_step_ = 0.0;
   bool reset_pending_ = false;
 };
 

@@ -6,6 +6,7 @@
 #include <cstddef>
 
 #include "wtsim/control/controller_core.hpp"
+#include "wtsim/ident/identify.hpp"
 
 namespace wtsim::control {
 
@@ -13,5 +14,9 @@ namespace wtsim::control {
 const char* control_record_csv_header();
 // Writes one record's columns into buf (no newline); returns what snprintf returns.
 int format_control_record(const ControlRecord& r, char* buf, std::size_t size);
+
+// Real-time safe. A record as the identification's sample (what `wtsim identify` reads from the
+// CSV: time, speed, the net command and the flags; the drives' reported torque as applied_nm).
+ident::CycleSample cycle_sample(const ControlRecord& r) noexcept;
 
 }  // namespace wtsim::control

@@ -25,6 +25,8 @@ struct CompensationDesign {
   double delay_s() const { return (delay_cycles + delay_fraction) * period_s; }
   // c = 1 - 1/M
   double c() const { return 1.0 - 1.0 / multiple; }
+
+  bool operator==(const CompensationDesign&) const = default;
 };
 
 // Largest k0 whose filters (order k0 + 2) fit the fixed-capacity run-time filter.

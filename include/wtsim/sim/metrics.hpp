@@ -57,6 +57,37 @@ struct DeviationField {
 };
 std::span<const DeviationField> deviation_fields();
 
+// The suppressor's design and the plant as estimated (compensation.design, identification).
+struct DesignRecord {
+  int k0 = 0;
+  double lambda = 0.0;
+  double inertia_kgm2 = 0.0;
+  double multiple = 1.0;
+};
+struct EstimateRecord {
+  // "batch": ident::identify over the identification window (as `wtsim identify` on the
+  // telemetry); "recursive": the loop's estimator (identified: at the phase's end; tracking: the
+  // last).
+  std::string source;
+  bool determined = false;  // batch: accepted; recursive: SelfTuning::determined
+  std::string refusal;      // batch: the refusal's name ("none" when accepted)
+  int k0 = 0;
+  double lambda = 0.0;
+  double inertia_kgm2 = 0.0;
+  double viscous_friction_nms = 0.0;
+  double lambda_half_width = 0.0;
+  double inertia_half_width = 0.0;
+};
+struct Tuning {
+  std::string mode;  // configured, identified, tracking
+  DesignRecord configured;
+  DesignRecord used;  // in effect at the end
+  std::uint32_t redesigns = 0;
+  std::vector<double> redesigned_at_s;  // the first control::SelfTuningStats::kMaxLogged
+  std::optional<EstimateRecord> estimate;
+  std::optional<EstimateRecord> identification;
+};
+
 struct Metrics {
   Outcome outcome = Outcome::kCompleted;
   bool stable() const noexcept { return outcome == Outcome::kCompleted; }
@@ -78,11 +109,16 @@ struct Metrics {
   // None when no cycle was evaluated (the run stopped before its metrics window): such a run has
   // no score, and its deviations are null in the JSON and "–" in the reports, never 0.
   std::optional<Deviations> deviations;
+  // None for a configured design without an identification window (JSON "tuning": null).
+  std::optional<Tuning> tuning;
 };
 
 // Flat JSON, keys as documented for `wtsim simulate --json`: stable, outcome, diverged_at_s,
 // stop_reason, fault, fault_at_s (null when not applicable), cycles, evaluated_cycles, counters
-// {...}, and every Deviations field (null when there are none).
+// {...}, every Deviations field (null when there are none), and tuning (null, or {mode,
+// configured, used: {k0, lambda, inertia_kgm2, multiple}, redesigns, redesigned_at_s, estimate,
+// identification: null or {source, determined, refusal, k0, lambda, inertia_kgm2,
+// viscous_friction_nms, lambda_half_width, inertia_half_width}}).
 void to_json(nlohmann::json& j, const Metrics& m);
 // The inverse; throws nlohmann::json::exception on a missing key or a wrong type.
 void from_json(const nlohmann::json& j, Metrics& m);

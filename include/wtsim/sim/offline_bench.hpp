@@ -17,12 +17,14 @@
 // (the latter is P/J_t, eq. 9).
 
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "wtsim/bench/bus_config.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/emulator/emulator_core.hpp"
+#include "wtsim/ident/identify.hpp"
 #include "wtsim/model/turbine.hpp"
 #include "wtsim/model/wind.hpp"
 #include "wtsim/sim/metrics.hpp"
@@ -80,6 +82,16 @@ struct RunResult {
 
 // Throws std::runtime_error on a scenario that cannot be built (e.g. a wind file too short).
 RunResult run_offline(const BenchConfig& s);
+
+// The batch identification (ident::identify, as `wtsim identify` on the telemetry) of a run's
+// identification window: the records in [start_s, end_s) and the k0_max + 2 before it (the taps'
+// history), over the self-tuning's k0 range.
+ident::Result identify_window(std::span<const control::ControlRecord> records,
+                              const control::ControllerConfig& cc);
+// The run's design and estimates: none for a configured design without an identification
+// window. The same offline and in real time (wtsim-controller's summary).
+std::optional<Tuning> tuning_record(const control::ControllerCore& core,
+                                    std::span<const control::ControlRecord> records);
 
 // For a process that does run after run (wtsim simulate/campaign, the benchmark): glibc's
 // malloc keeps what a run frees for the next, instead of returning it to the kernel and taking

@@ -1,0 +1,121 @@
+#pragma once
+// Self-tuning: the suppressor's design from the bench as identified, once or online
+// (compensation.design). Real-time safe after construction; ControllerCore runs it every cycle.
+//
+//   configured:  the design as configured (the identification's excitation, if any, still runs:
+//                the harness identifies the plant from the telemetry afterwards)
+//   identified:  the run starts with the identification phase (the excitation's window) under
+//                the configured design; the recursive estimator (ident::RecursiveIdentifier,
+//                forgetting 1: the batch least-squares estimate) sees its cycles; at its end the
+//                suppressor is redesigned from the estimate when it is determined (below), and
+//                the configured design is kept (and said) when not
+//   tracking:    the estimator, with forgetting, runs through the whole run; when the estimate is
+//                determined and the design in effect lies outside its region (below), the loop is
+//                redesigned, at most once per min_interval_s
+//
+// A design from an estimate: J_s, k0, lambda0 as estimated, and M = J_t / J_s with J_t the
+// configured turbine's (J_t = M J_s as configured): the bench changes, the turbine it stands in
+// for does not. One with M < 1 (a bench heavier than the turbine) is not applied.
+//
+// Determined: the estimate valid, its k0 log-likelihood ratio at least min_k0_log_likelihood_ratio,
+// the lambda interval's half-width at most
+// max_lambda_half_width, J_s's at most max_inertia_rel_half_width of it.
+// Outside the region: the delay (k0 + lambda0) off the estimate's by more than
+// max(lambda half-width, delay_tolerance_cycles), or J_s by more than
+// max(its half-width, inertia_tolerance J_s).
+//
+// The switch is bumpless: the new filters start in the steady state under the present Delta T
+// (Strategy::redesign), and the difference between the last command and the new design's first
+// is added as an offset that ramps to zero over switch_ramp_s, no faster than half the
+// protection's rate limit: the command does not step at the switch.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "wtsim/control/excitation.hpp"
+#include "wtsim/ident/recursive.hpp"
+#include "wtsim/model/design.hpp"
+
+namespace wtsim::control {
+
+enum class DesignMode : std::uint8_t { kConfigured, kIdentified, kTracking };
+std::string_view to_string(DesignMode m);  // "configured", "identified", "tracking"
+std::optional<DesignMode> parse_design_mode(std::string_view name);
+
+struct SelfTuningConfig {
+  DesignMode mode = DesignMode::kConfigured;
+  int k0_min = 1;
+  int k0_max = 8;
+  double forgetting = 0.998;  // tracking; identified uses 1
+  bool estimate_friction = false;
+  std::size_t min_rows = 200;
+  double min_k0_log_likelihood_ratio = 4.605170185988091;  // ln 100, as the batch estimate
+  double max_lambda_half_width = 0.05;
+  double max_inertia_rel_half_width = 0.05;
+  double delay_tolerance_cycles = 0.05;
+  double inertia_tolerance = 0.02;
+  double min_interval_s = 5.0;
+  double switch_ramp_s = 1.0;
+};
+
+// One redesign: when, and the design switched to (and the estimate it came from).
+struct Redesign {
+  double time_s = 0.0;
+  model::CompensationDesign design;
+  ident::RecursiveEstimate estimate;
+};
+
+struct SelfTuningStats {
+  static constexpr std::size_t kMaxLogged = 16;
+  std::uint32_t redesigns = 0;
+  std::array<Redesign, kMaxLogged> log{};  // the first kMaxLogged
+  // identified: the estimate at the end of the phase, and whether it was applied.
+  bool identification_done = false;
+  bool identification_applied = false;
+  ident::RecursiveEstimate identification;
+  ident::RecursiveEstimate last;  // the estimator's latest
+};
+
+class SelfTuning {
+ public:
+  // Throws std::invalid_argument (identified without an excitation window, bad options).
+  SelfTuning(const SelfTuningConfig& c, const ExcitationConfig& excitation,
+             const model::CompensationDesign& configured);
+
+  // Real-time safe. Back to the start: the estimator empty, the configured design.
+  void reset() noexcept;
+  // Real-time safe. Before the cycle at t: the design to switch to now, or nullptr.
+  const model::CompensationDesign* due(double t) noexcept;
+  // Real-time safe. The switch to *due(t) was made (or failed: applied false).
+  void switched(double t, bool applied) noexcept;
+  // Real-time safe. The cycle's sample, after its command was sent.
+  void observe(const ident::CycleSample& s) noexcept;
+  // Real-time safe. The excitation's value for the cycle at t.
+  double excitation(double t) noexcept { return excitation_.next(t); }
+
+  bool determined(const ident::RecursiveEstimate& e) const noexcept;
+  bool outside(const ident::RecursiveEstimate& e,
+               const model::CompensationDesign& d) const noexcept;
+  // Real-time safe: the design for an estimate (see above); false when it is not applicable.
+  bool design_from(const ident::RecursiveEstimate& e,
+                   model::CompensationDesign& out) const noexcept;
+
+  const SelfTuningConfig& config() const noexcept { return c_; }
+  const SelfTuningStats& stats() const noexcept { return stats_; }
+  const model::CompensationDesign& design() const noexcept { return current_; }
+  const Excitation& excitation_signal() const noexcept { return excitation_; }
+
+ private:
+  SelfTuningConfig c_;
+  Excitation excitation_;
+  model::CompensationDesign configured_, current_, next_;
+  double target_inertia_;
+  ident::RecursiveIdentifier estimator_;
+  double last_switch_s_ = -1e300;
+  bool pending_ = false;
+  SelfTuningStats stats_;
+};
+
+}  // namespace wtsim::control

@@ -1,0 +1,172 @@
+#include "wtsim/control/self_tuning.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace wtsim::control {
+
+std::string_view to_string(DesignMode m) {
+  switch (m) {
+    case DesignMode::kConfigured:
+      return "configured";
+    case DesignMode::kIdentified:
+      return "identified";
+    case DesignMode::kTracking:
+      return "tracking";
+  }
+  return "?";
+}
+
+std::optional<DesignMode> parse_design_mode(std::string_view name) {
+  for (auto m : {DesignMode::kConfigured, DesignMode::kIdentified, DesignMode::kTracking}) {
+    if (to_string(m) == name) return m;
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+ident::RecursiveOptions estimator_options(const SelfTuningConfig& c,
+                                          const model::CompensationDesign& d) {
+  ident::RecursiveOptions o;
+  o.k0_min = c.k0_min;
+  o.k0_max = c.k0_max;
+  o.period_s = d.period_s;
+  o.forgetting = c.mode == DesignMode::kTracking ? c.forgetting : 1.0;
+  o.estimate_friction = c.estimate_friction;
+  o.min_rows = c.min_rows;
+  return o;
+}
+
+[[noreturn]] void bad(const char* field, const char* expected) {
+  throw std::invalid_argument(std::string("self-tuning ") + field + ": expected " + expected);
+}
+
+const SelfTuningConfig& checked(const SelfTuningConfig& c, const ExcitationConfig& x) {
+  if (c.mode == DesignMode::kIdentified && !x.enabled()) {
+    bad("design identified", "an identification excitation (its window is the phase)");
+  }
+  auto non_negative = [](double v) { return std::isfinite(v) && v >= 0.0; };
+  if (!non_negative(c.min_k0_log_likelihood_ratio)) bad("min_k0_log_likelihood_ratio", ">= 0");
+  if (!(c.max_lambda_half_width > 0.0)) bad("max_lambda_half_width", "> 0");
+  if (!(c.max_inertia_rel_half_width > 0.0)) bad("max_inertia_rel_half_width", "> 0");
+  if (!non_negative(c.delay_tolerance_cycles)) bad("delay_tolerance_cycles", ">= 0");
+  if (!non_negative(c.inertia_tolerance)) bad("inertia_tolerance", ">= 0");
+  if (!non_negative(c.min_interval_s)) bad("min_interval_s", ">= 0 s");
+  if (!non_negative(c.switch_ramp_s)) bad("switch_ramp_s", ">= 0 s");
+  return c;
+}
+
+}  // namespace
+
+SelfTuning::SelfTuning(const SelfTuningConfig& c, const ExcitationConfig& excitation,
+                       const model::CompensationDesign& configured)
+    : c_(checked(c, excitation)),
+      excitation_(excitation, configured.period_s),
+      configured_(configured),
+      current_(configured),
+      next_(configured),
+      target_inertia_(configured.target_inertia_kgm2()),
+      estimator_(estimator_options(c, configured)) {
+  model::validate(configured);
+}
+
+void SelfTuning::reset() noexcept {
+  estimator_.reset();
+  excitation_.reset();
+  current_ = next_ = configured_;
+  last_switch_s_ = -1e300;
+  pending_ = false;
+  stats_ = SelfTuningStats{};
+}
+
+bool SelfTuning::determined(const ident::RecursiveEstimate& e) const noexcept {
+  return e.valid && e.k0_log_likelihood_ratio >= c_.min_k0_log_likelihood_ratio &&
+         e.lambda_half_width <= c_.max_lambda_half_width &&
+         e.inertia_half_width <= c_.max_inertia_rel_half_width * e.inertia_kgm2;
+}
+
+bool SelfTuning::outside(const ident::RecursiveEstimate& e,
+                         const model::CompensationDesign& d) const noexcept {
+  const double delay_e = e.k0 + e.lambda, delay_d = d.delay_cycles + d.delay_fraction;
+  if (std::abs(delay_e - delay_d) > std::max(e.lambda_half_width, c_.delay_tolerance_cycles)) {
+    return true;
+  }
+  return std::abs(e.inertia_kgm2 - d.shaft_inertia_kgm2) >
+         std::max(e.inertia_half_width, c_.inertia_tolerance * d.shaft_inertia_kgm2);
+}
+
+bool SelfTuning::design_from(const ident::RecursiveEstimate& e,
+                             model::CompensationDesign& out) const noexcept {
+  if (!e.valid || !(e.inertia_kgm2 > 0.0)) return false;
+  model::CompensationDesign d = configured_;
+  // The delay in the form the design takes, lambda0 in [0, 1).
+  double k0 = e.k0, lambda = e.lambda;
+  if (lambda < 0.0) {
+    lambda = std::max(0.0, lambda + 1.0);
+    k0 -= 1.0;
+  } else if (lambda >= 1.0) {
+    lambda = std::min(lambda - 1.0, 0.999);
+    k0 += 1.0;
+  }
+  d.delay_cycles = static_cast<int>(k0);
+  d.delay_fraction = lambda;
+  d.shaft_inertia_kgm2 = e.inertia_kgm2;
+  d.multiple = target_inertia_ / e.inertia_kgm2;
+  if (d.multiple < 1.0 || !model::check(d)) return false;
+  out = d;
+  return true;
+}
+
+const model::CompensationDesign* SelfTuning::due(double t) noexcept {
+  pending_ = false;
+  switch (c_.mode) {
+    case DesignMode::kConfigured:
+      return nullptr;
+    case DesignMode::kIdentified:
+      if (stats_.identification_done || t < excitation_.config().end_s()) return nullptr;
+      stats_.identification_done = true;
+      stats_.identification = estimator_.estimate();
+      pending_ = determined(stats_.identification) && design_from(stats_.identification, next_);
+      break;
+    case DesignMode::kTracking:
+      if (t - last_switch_s_ < c_.min_interval_s) return nullptr;
+      pending_ = determined(stats_.last) && outside(stats_.last, current_) &&
+                 design_from(stats_.last, next_);
+      break;
+  }
+  return pending_ ? &next_ : nullptr;
+}
+
+void SelfTuning::switched(double t, bool applied) noexcept {
+  if (!pending_) return;
+  pending_ = false;
+  last_switch_s_ = t;  // a failed switch is not retried at once either
+  if (!applied) return;
+  current_ = next_;
+  if (stats_.redesigns < SelfTuningStats::kMaxLogged) {
+    stats_.log[stats_.redesigns] = {
+        t, current_, c_.mode == DesignMode::kIdentified ? stats_.identification : stats_.last};
+  }
+  ++stats_.redesigns;
+  if (c_.mode == DesignMode::kIdentified) stats_.identification_applied = true;
+}
+
+void SelfTuning::observe(const ident::CycleSample& s) noexcept {
+  switch (c_.mode) {
+    case DesignMode::kConfigured:
+      return;
+    case DesignMode::kIdentified:
+      if (stats_.identification_done) return;
+      if (s.time_s < excitation_.config().start_s) return;
+      break;
+    case DesignMode::kTracking:
+      break;
+  }
+  estimator_.add(s);
+  stats_.last = estimator_.estimate();
+}
+
+}  // namespace wtsim::control

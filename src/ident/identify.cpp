@@ -8,6 +8,8 @@
 #include <limits>
 #include <numbers>
 
+#include "plant_map.hpp"
+
 namespace wtsim::ident {
 
 std::string_view to_string(Refusal r) {
@@ -91,6 +93,9 @@ double median_period(std::span<const CycleSample> samples) {
 }
 
 namespace {
+
+using detail::Physical;
+using detail::to_physical;
 
 std::string fmt(int precision, double v) {
   char buf[64];
@@ -214,47 +219,6 @@ Eigen::Matrix3d coefficient_covariance(const Fit& f, Covariance kind, int lag) {
   const Eigen::VectorXd inv = f.scale.cwiseInverse();
   c.topLeftCorner(p, p) = inv.asDiagonal() * cs * inv.asDiagonal();
   return c;
-}
-
-// (2): (c0, c1, g) -> (lambda0, J_s, b). False when the coefficients are not a plant.
-struct Physical {
-  double lambda = 0.0, inertia = 0.0, friction = 0.0;
-};
-bool to_physical(const Eigen::Vector3d& th, double period, Physical& out) {
-  const double c0 = th(0), c1 = th(1), g = th(2);
-  const double s = c0 + c1;
-  if (!(s > 0.0) || !(1.0 + g > 0.0)) return false;
-  const double a = c0 / s;
-  if (!(1.0 + a * g > 0.0)) return false;
-  // h(g) = g / log(1 + g) and R(a, g) = log(1 + a g) / log(1 + g), by their series near g = 0.
-  const bool small = std::abs(g) < 1e-8;
-  const double h = small ? 1.0 + g / 2.0 - g * g / 12.0 : g / std::log1p(g);
-  const double r = small ? a * (1.0 + (1.0 - a) * g / 2.0) : std::log1p(a * g) / std::log1p(g);
-  out.friction = -g / s;
-  out.inertia = period * h / s;
-  out.lambda = 1.0 - r;
-  return std::isfinite(out.lambda) && std::isfinite(out.inertia) && std::isfinite(out.friction);
-}
-
-// Covariance of (lambda0, J_s, b) by the delta method: the Jacobian of (2) by central
-// differences, steps a thousandth of each coefficient's standard error.
-bool physical_covariance(const Fit& f, const Eigen::Matrix3d& cth, double period,
-                         Eigen::Matrix3d& cov, Eigen::Matrix3d& jac) {
-  jac.setZero();
-  for (int i = 0; i < f.p; ++i) {
-    const double se = std::sqrt(std::max(cth(i, i), 0.0));
-    const double h = se > 0.0 ? 1e-3 * se : 1e-8 * std::max(std::abs(f.theta(i)), 1e-12);
-    Eigen::Vector3d up = f.theta, dn = f.theta;
-    up(i) += h;
-    dn(i) -= h;
-    Physical pu, pd;
-    if (!to_physical(up, period, pu) || !to_physical(dn, period, pd)) return false;
-    jac(0, i) = (pu.lambda - pd.lambda) / (2.0 * h);
-    jac(1, i) = (pu.inertia - pd.inertia) / (2.0 * h);
-    jac(2, i) = (pu.friction - pd.friction) / (2.0 * h);
-  }
-  cov = jac * cth * jac.transpose();
-  return true;
 }
 
 Result refuse(Result r, Refusal why, std::string reason) {
@@ -515,7 +479,7 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
   Physical ph;
   Eigen::Matrix3d cov, jac;
   if (!conditioned || !to_physical(f.theta, period, ph) ||
-      !physical_covariance(f, cth, period, cov, jac)) {
+      !detail::physical_covariance(f.theta, cth, f.p, period, cov, jac)) {
     return refuse(res, Refusal::kNotDetermined,
                   "the fit for k0 = " + std::to_string(k0) +
                       " is not a plant (c0 = " + fmt(6, e.c0) + ", c1 = " + fmt(6, e.c1) +

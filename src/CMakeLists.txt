@@ -31,7 +31,7 @@ wtsim_layer(wtsim_dsp dsp)
 target_link_libraries(wtsim_dsp PUBLIC Eigen3::Eigen)
 
 # The plant's identification from a run's telemetry: least squares, Eigen through dsp; no file.
-add_library(wtsim_ident STATIC ident/identify.cpp)
+add_library(wtsim_ident STATIC ident/identify.cpp ident/recursive.cpp)
 wtsim_layer(wtsim_ident ident)
 target_link_libraries(wtsim_ident PUBLIC wtsim_dsp)
 

@@ -2,19 +2,71 @@
 // The recursive form of identify.hpp's estimate, for the control loop: a bank of recursive least
 // squares filters, one per candidate k0, each on regression (1) of identify.hpp, with exponential
 // forgetting. A row enters every filter or none: only when every candidate can use it (the batch
-// estimate's common rows, by its exclusions), so that their residuals compare. Real-time safe after construction: fixed
-// capacity (kMaxCandidates), no allocation, no exception.
+// estimate's common rows, by its exclusions), so that their residuals compare. Real-time safe after
+// construction: fixed capacity (kMaxCandidates), no allocation, no exception.
 //
 //   theta_d = (c0, c1, g) of candidate d;  row k: y = omega_{k+1} - omega_k,
 //   x = (u_{k-d}, u_{k-d-1}, omega_k)  (omega_k only with the friction column)
 //
-// With forgetting 1 the estimate of each candidate is the batch least-squares one on the rows it
-// has seen (up to the initial P's prior, negligible: P0 = 1e6 times the regressors' scale). The
-// k0 chosen is the candidate with the least exponentially weighted a-priori (predictive) residual;
-// k0_margin is the next best's RMS over the winner's. The physical parameters and their
-// covariance follow by (2) and the delta method, as in the batch estimate; the coefficients'
-// covariance is s^2 P (n_v / n_w), with n_w = sum rho^j and n_v = sum rho^2j the effective
-// counts (exact for stationary regressors: OLS's s^2 (X'X)^-1 at rho = 1).
+// Rows. Row k (the increment omega_{k+1} - omega_k) is used when every candidate can use it, by
+// the batch estimate's exclusions: the cycles k - k0_max - 1 .. k + 1 consecutive on the period
+// grid, fresh feedback at k and k + 1, the taps u_{k-k0_max-1} .. u_{k-k0_min} not limited, no
+// latched fault in k - k0_max - 1 .. k + 1. A sample is the next cycle when its time is the last
+// one's plus period_s within a quarter of it; any other (a lost record, a late one, a time that
+// goes back, a value that is not finite) breaks the history: the cycles kept are dropped (the
+// filters are not), so no row spans the break.
+//
+// The update. Standard RLS with the a-priori error e = y - x' theta_{k-1}:
+//   K = P x / (rho_k + x' P x),  theta += K e,  P = (P - K x' P) / rho_k,
+// in coordinates where each regressor is divided by its scale (the RMS of the first row's taps,
+// |omega_k| of the first row; 1 when 0): the commands are ~1-100 N m, omega ~100 rad/s, the
+// coefficients ~0.05 to 0.001: P's entries would otherwise differ by the regressors' size ratio
+// squared (1e4 and more), and P0 and the wind-up bound below would depend on units. P0 = 1e6 I in
+// those coordinates: a prior (theta0 = 0) worth a millionth of one row of the first row's size,
+// i.e. P0 = 1e6 / scale_i^2 in the regressors' units. Its effect on theta is negligible
+// (tests/unit/recursive_identify_test.cpp holds the estimate to the batch OLS one within 1e-6
+// relative), and its term in the cost is subtracted from the residual sum of squares exactly
+// (prod rho_k theta' P0^-1 theta).
+//
+// Wind-up. With rho < 1 and a direction that no row informs (a constant command says nothing of
+// the split between the taps, a zero command nothing at all), P grows by 1/rho a row in that
+// direction without bound: the intervals blow up, the next informative row moves theta by its
+// noise alone, and P loses its precision (measured without a bound: the half-width of lambda at
+// 2.6e5 and the wrong k0 after 800 s of zero command at rho = 0.99). The forgetting of each row,
+// rho_k, is therefore rho raised towards 1 as far as needed to keep every filter's mean variance
+// inflation
+//   sum_i P_ii max(m_i, 0.01) / (p (1 - rho)) <= 100,
+// m_i the weighted mean square of regressor i (scaled coordinates; the floor catches a regressor
+// that vanishes, whose P_ii m_i would stay put): about the mean of the coefficients' variance
+// inflation factors over the memory's rows: 1 for a white zero-mean command, about 10 (up to 60)
+// on the Table 1 bench under turbulent wind. So forgetting stops where the rows stop informing, and
+// at least 1/100 of a memory's information is kept in every direction. One rho_k for all the
+// filters (the bound on the worst of them): their residuals keep the same weights, and the
+// estimate stays a weighted least squares one, of weights prod rho_k, so the covariance below
+// holds. A bound on P's trace alone would depend on the regressors' units and excitation;
+// directional forgetting would lose the one weight sequence the k0 choice and n_w need. Rows that
+// are left out forget nothing.
+//
+// The estimate. The k0 chosen is the candidate with the least weighted sum of squared a-priori
+// (predictive) residuals, sum of prod rho e^2, over the rows after the first 20 (whose
+// predictions come from too few rows: they would dominate it at rho = 1); k0_margin is the next
+// best's RMS over the winner's; as in the batch estimate, of (k0, ~0) and (k0 - 1, ~1), one delay
+// in two forms (their k0 + lambda within 0.05 cycle), the answer is the form with lambda in
+// [-0.05, 0.95) (k0_margin may then be just below 1). The physical parameters and their
+// covariance follow by (2) and the delta method, the same code as the batch estimate's
+// (src/ident/plant_map.hpp); the coefficients' covariance is s^2 P (n_v / n_w), s^2 = the
+// winner's weighted residual sum of squares of its current theta over n_w - p, n_w = sum of the
+// weights and n_v = sum of their squares (n_w = sum rho^j, n_v = sum rho^2j while rho_k = rho;
+// exact for stationary regressors: OLS's s^2 (X'X)^-1 at rho = 1). The weighted residual sum of
+// squares is the exact RLS recursion V = rho_k V + e_prior e_post, e_post = y - x' theta_k.
+// Half-widths: t s.e., t Student's quantile at min(min_rows, (1 + rho)/(1 - rho)) - p degrees of
+// freedom, computed once at construction: the fewest rows an estimate is given on (exact at the
+// first valid estimate with rho = 1, slightly conservative after: t(197) = 1.972 against the
+// normal's 1.960), or with forgetting the effective count (sum w)^2 / sum w^2 of the exponential
+// weights at steady state, if fewer (399 at rho = 0.995). Not valid before max(min_rows, 21)
+// rows, nor when the winner's coefficients are not a plant or their covariance cannot be mapped.
+// The covariance is OLS's (white equation error): identify.hpp's note on its width under the
+// bench's coloured errors applies.
 
 #include <array>
 #include <cstddef>
@@ -25,10 +77,11 @@
 namespace wtsim::ident {
 
 inline constexpr int kMaxCandidates = 8;  // k0_max - k0_min + 1 at most
+inline constexpr int kMaxK0 = 21;         // k0_max at most (the cycles kept)
 
 struct RecursiveOptions {
   int k0_min = 1;
-  int k0_max = 8;  // k0_max - k0_min < kMaxCandidates
+  int k0_max = 8;  // k0_max - k0_min < kMaxCandidates, k0_max <= kMaxK0
   double period_s = 0.04;
   double forgetting = 1.0;  // rho in (0, 1]; memory about 1/(1 - rho) rows
   bool estimate_friction = false;
@@ -39,7 +92,9 @@ struct RecursiveOptions {
 void validate(const RecursiveOptions& o);
 
 struct RecursiveEstimate {
-  bool valid = false;  // enough rows, and the winner's coefficients are a plant
+  // Enough rows (max(min_rows, 21)), and the winner's coefficients a plant. The fields are
+  // filled as far as they are known when not (k0, margin and residual once a row is seen).
+  bool valid = false;
   int k0 = 0;
   double lambda = 0.0;
   double inertia_kgm2 = 0.0;
@@ -50,17 +105,18 @@ struct RecursiveEstimate {
   double friction_half_width = 0.0;
   double k0_margin = 0.0;                // next best's weighted a-priori RMS / the winner's
   double k0_log_likelihood_ratio = 0.0;  // n_w ln(k0_margin)
-  double effective_rows = 0.0;           // n_w
+  double effective_rows = 0.0;           // n_w (above 1/(1 - rho) where forgetting stopped)
   std::uint64_t rows = 0;                // rows used since the start (or reset)
-  double residual_rms = 0.0;             // the winner's weighted a-posteriori residual, rad/s
+  double residual_rms = 0.0;             // the winner's weighted residual RMS, sqrt(V / n_w), rad/s
 };
 
 class RecursiveIdentifier {
  public:
   explicit RecursiveIdentifier(const RecursiveOptions& o);  // validates
 
-  // Real-time safe. One cycle, in time order (the same sample the batch estimate reads). A
-  // sample that is not the next cycle on the period grid breaks the history: no row spans it.
+  // Real-time safe. One cycle, in time order (the same sample the batch estimate reads; its
+  // applied_nm is not used). A sample that is not the next cycle on the period grid breaks the
+  // history: no row spans it.
   void add(const CycleSample& s) noexcept;
   // Real-time safe.
   RecursiveEstimate estimate() const noexcept;
@@ -71,25 +127,37 @@ class RecursiveIdentifier {
 
  private:
   struct Filter {
+    // In the scaled coordinates of the regressors (x_i / scale_i): theta_i scale_i and
+    // P_ij / (scale_i scale_j).
     std::array<double, 3> theta{};
     std::array<double, 9> p{};  // row-major 3x3
     double rss_prior = 0.0;     // weighted sum of squared a-priori residuals
-    double rss_post = 0.0;      // weighted sum of squared a-posteriori residuals
+    double rss_post = 0.0;      // V: the weighted least-squares cost of theta, prior included
   };
-  static constexpr std::size_t kHistory = kMaxCandidates + 16;  // cycles kept, >= k0_max + 3
+  static constexpr std::size_t kHistory = kMaxK0 + 3;  // cycles kept, >= k0_max + 3
   struct Past {
     double speed = 0.0, command = 0.0;
     bool held = false, limited = false, faulted = false;
   };
   void start_filters() noexcept;
+  const Past& back(std::size_t i) const noexcept {  // i cycles before the newest
+    return past_[(head_ + kHistory - i) % kHistory];
+  }
 
   RecursiveOptions o_;
+  int p_ = 2;                // parameters: 3 with the friction column
+  double t_quantile_ = 0.0;  // of the half-widths, fixed at construction
   std::array<Filter, kMaxCandidates> filters_{};
+  std::array<double, 3> scale_{1.0, 1.0, 1.0};  // of the regressors, from the first row
+  bool scaled_ = false;
   std::array<Past, kHistory> past_{};  // ring, the last `filled_` cycles
   std::size_t head_ = 0;               // index of the newest
   std::size_t filled_ = 0;
   double last_time_ = 0.0;
   double n_w_ = 0.0, n_v_ = 0.0;
+  double prior_weight_ = 1.0;
+  std::array<double, 2> ms_{};  // weighted sums of the squared scaled command and speed  // the
+                                // product of the rows' forgetting: the prior's weight
   std::uint64_t rows_ = 0;
 };
 

@@ -56,8 +56,9 @@ add_executable(wtsim_integration_tests
   integration/cycle_test.cpp
   integration/canopen_session_test.cpp
   integration/identify_cli_test.cpp
+  integration/recursive_identify_bench_test.cpp
 )
-target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_test_support
+target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_ident wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)
 # wtsim identify's candump log: a CANopen session over a known two-tap plant.
 add_executable(wtsim_canopen_plant_log support/canopen_plant_log.cpp)

@@ -34,6 +34,7 @@ add_executable(wtsim_unit_tests
   unit/canopen_published_eds_test.cpp
   unit/drive_file_test.cpp
   unit/identify_test.cpp
+  unit/recursive_identify_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
@@ -55,8 +56,9 @@ add_executable(wtsim_integration_tests
   integration/cycle_test.cpp
   integration/canopen_session_test.cpp
   integration/identify_cli_test.cpp
+  integration/recursive_identify_bench_test.cpp
 )
-target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_test_support
+target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_ident wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)
 # wtsim identify's candump log: a CANopen session over a known two-tap plant.
 add_executable(wtsim_canopen_plant_log support/canopen_plant_log.cpp)

@@ -78,6 +78,10 @@ bool ContinuousPlant::schedule(double apply_time_s, double torque_nm) noexcept {
   return true;
 }
 
+void ContinuousPlant::drop_after(double time_s) noexcept {
+  while (count_ > 0 && queue_[count_ - 1].time > time_s) --count_;  // sorted by time
+}
+
 void ContinuousPlant::apply_due() noexcept {
   std::size_t n = 0;
   while (n < count_ && queue_[n].time <= time_) {

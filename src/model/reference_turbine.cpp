@@ -6,15 +6,21 @@ namespace wtsim::model {
 
 ReferenceTurbine::ReferenceTurbine(const Turbine& turbine, const Wind& wind, double inertia_kgm2,
                                    double input_delay_s, double step_s, double initial_speed_radps)
+    : ReferenceTurbine(turbine, wind, inertia_kgm2, DelaySchedule{input_delay_s, std::nullopt},
+                       step_s, initial_speed_radps) {}
+
+ReferenceTurbine::ReferenceTurbine(const Turbine& turbine, const Wind& wind, double inertia_kgm2,
+                                   const DelaySchedule& input_delay, double step_s,
+                                   double initial_speed_radps)
     : turbine_(turbine),
       wind_(wind),
       inertia_(inertia_kgm2),
-      delay_(input_delay_s),
+      delay_(input_delay),
       step_(step_s),
       speed_(initial_speed_radps) {}
 
 double ReferenceTurbine::rhs(double t, double w) const noexcept {
-  const double ti = std::max(0.0, t - delay_);
+  const double ti = std::max(0.0, delay_.input_time(t));
   return turbine_.delta_torque(wind_.speed(ti), w, ti) / inertia_;
 }
 

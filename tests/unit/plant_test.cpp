@@ -6,6 +6,8 @@
 #include <random>
 #include <vector>
 
+#include "wtsim/model/delay_schedule.hpp"
+
 #include "../support/alloc_counter.hpp"
 #include "../support/reference.hpp"
 
@@ -94,6 +96,40 @@ TEST(ContinuousPlant, OutOfOrderCommandsApplyInTimeOrder) {
   // 0.1 s at 1, 0.1 s at 2, 0.1 s at 3
   EXPECT_NEAR(p.speed(), 0.6, 1e-12);
   EXPECT_EQ(p.pending(), 0u);
+}
+
+TEST(ContinuousPlant, DropAfterDropsOnlyTheLaterCommands) {
+  ContinuousPlant p(1.0, 0.0, 0.1);
+  p.schedule(0.1, 1.0);
+  p.schedule(0.3, 3.0);
+  p.schedule(0.2, 2.0);
+  p.drop_after(0.2);  // 0.3 s dropped; 0.2 s (not after) kept
+  EXPECT_EQ(p.pending(), 2u);
+  p.schedule(0.2, 5.0);  // after the one at 0.2 s: in effect from then on
+  p.advance_to(0.4);
+  // 0.1 s at 1, 0.2 s at 5
+  EXPECT_NEAR(p.speed(), 0.1 + 1.0, 1e-12);
+}
+
+// The delay that changes once: by hand, T = 1, 4.5 until the cycle at 10, then 6.5 or 2.
+TEST(DelaySchedule, ForCycleAndItsInverse) {
+  const DelaySchedule fixed{4.5, std::nullopt};
+  EXPECT_EQ(fixed.for_cycle(100.0), 4.5);
+  EXPECT_EQ(fixed.input_time(20.0), 15.5);
+  const DelaySchedule longer{4.5, DelayChange{10.0, 6.5}};
+  EXPECT_EQ(longer.for_cycle(9.0), 4.5);
+  EXPECT_EQ(longer.for_cycle(10.0), 6.5);
+  EXPECT_EQ(longer.for_cycle(10.0 - 1e-12), 6.5);  // a SYNC's rounding: at the change
+  EXPECT_FALSE(longer.changed(9.999));
+  EXPECT_EQ(longer.input_time(14.0), 9.5);   // before: t - 4.5
+  EXPECT_EQ(longer.input_time(14.5), 10.0);  // the gap [14.5, 16.5): the instant 10 held
+  EXPECT_EQ(longer.input_time(15.5), 10.0);
+  EXPECT_EQ(longer.input_time(16.5), 10.0);  // from 16.5: t - 6.5
+  EXPECT_EQ(longer.input_time(20.0), 13.5);
+  const DelaySchedule shorter{4.5, DelayChange{10.0, 2.0}};
+  EXPECT_EQ(shorter.input_time(11.0), 6.5);   // before 12: t - 4.5
+  EXPECT_EQ(shorter.input_time(12.0), 10.0);  // from 12: t - 2, the instants 7.5..10 skipped
+  EXPECT_EQ(shorter.input_time(13.0), 11.0);
 }
 
 TEST(ContinuousPlant, SubStepsAreBounded) {

@@ -62,6 +62,9 @@ class ContinuousPlant {
   bool schedule(double apply_time_s, double torque_nm) noexcept;
   // Drops every command not yet in effect.
   void clear_pending() noexcept { count_ = 0; }
+  // Drops the commands that would take effect after time_s (superseded by a newer command that
+  // takes effect at time_s).
+  void drop_after(double time_s) noexcept;
   // Integrates up to time_s (no-op when time_s <= time()).
   void advance_to(double time_s) noexcept;
 

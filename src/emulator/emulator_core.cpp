@@ -18,6 +18,16 @@ void validate(const EmulatorConfig& c) {
          std::to_string(c.period_s) +
          " s): a synchronous RPDO acts at the SYNC after its cycle's, so k0 >= 1 on CANopen");
   }
+  if (c.delay_change) {
+    const model::DelayChange& dc = *c.delay_change;
+    if (!(dc.at_s >= 0.0) || !std::isfinite(dc.at_s)) {
+      fail("emulator delay_change.at_s " + std::to_string(dc.at_s) + ": expected a time >= 0");
+    }
+    if (!(dc.delay_s >= c.period_s) || !std::isfinite(dc.delay_s)) {
+      fail("emulator delay_change.delay_s " + std::to_string(dc.delay_s) +
+           " s: expected at least one period (" + std::to_string(c.period_s) + " s)");
+    }
+  }
   if (c.watchdog_cycles < 0) fail("emulator watchdog_cycles: expected >= 0");
   if (c.torque_limit_nm && !(*c.torque_limit_nm > 0.0)) {
     fail("emulator torque_limit_nm: expected > 0");
@@ -26,12 +36,14 @@ void validate(const EmulatorConfig& c) {
 
 EmulatorCore::EmulatorCore(const EmulatorConfig& c)
     : c_(c),
+      delay_(delay_schedule(c)),
       plant_(c.inertia_kgm2, c.viscous_friction_nms, c.substep_s, c.initial_speed_radps,
              c.initial_torque_nm - c.initial_generator_torque_nm),
       drive_(c.initial_torque_nm),
       generator_(c.initial_generator_torque_nm),
       rng_(c.faults.seed),
-      applied_delay_(1e-5, 200000) {  // 10 us bins up to 2 s
+      applied_delay_(1e-5, 200000),  // 10 us bins up to 2 s
+      applied_delay_after_(1e-5, c.delay_change ? 200000 : 1) {
   validate(c);
 }
 
@@ -70,16 +82,27 @@ void EmulatorCore::on_actuated(double drive_nm, double generator_nm, unsigned ma
   // there is none).
   const bool at_sync = syncs_seen_ > 0 && last_sync_t_ == t;
   const double cycle_sync = at_sync && syncs_seen_ > 1 ? previous_sync_t_ : t - c_.period_s;
-  double at = cycle_sync + c_.delay_s + jitter;
+  double at = cycle_sync + delay_.for_cycle(cycle_sync) + jitter;
   if (at < t) {
     ++stats_.commands_late;
     at = t;
   }
+  // Superseded: the earlier cycles' torques for these machines that would act after this one.
+  std::size_t kept = 0;
+  for (std::size_t j = 0; j < count_; ++j) {
+    Pending p = pending_[j];
+    if (p.time > at && (p.mask & mask) != 0) {
+      ++stats_.commands_superseded;
+      p.mask &= ~mask;
+    }
+    if (p.mask != 0) pending_[kept++] = p;
+  }
+  count_ = kept;
   if (count_ == kMaxPending) {
     ++stats_.commands_dropped;
     return;
   }
-  applied_delay_.record(at - cycle_sync);
+  (delay_.changed(cycle_sync) ? applied_delay_after_ : applied_delay_).record(at - cycle_sync);
   std::size_t i = count_;
   while (i > 0 && pending_[i - 1].time > at) {  // equal times keep their order
     pending_[i] = pending_[i - 1];

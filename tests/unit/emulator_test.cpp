@@ -5,7 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
 #include <vector>
 
 namespace wtsim::emulator {
@@ -337,6 +340,133 @@ TEST(EmulatorCore, FrozenSensorHoldsItsReadingWhileTheShaftMoves) {
   EXPECT_NEAR(e.speed(), 10.0 * 99 * kT, 1e-10);  // the shaft went on
 }
 
+// A delay change: the torque of a cycle whose SYNC is before at_s acts d_old after it, that of
+// a cycle at or after at_s d_new after it; the newest cycle's torque due is the one in effect.
+// Independently of the core: the torque in effect at t is u_k of the largest k actuated with
+// k T + d(k T) <= t, the shaft's speed the integral of that.
+struct DelayChangeRun {
+  double at_s, d_new;
+  std::vector<double> u;  // the torque computed in cycle k, actuated at SYNC k + 1
+  double delay_of_cycle(int k) const { return k * kT >= at_s - 1e-9 ? d_new : kD; }
+  double torque_at(double t, int actuated) const {  // cycles 0..actuated-1 actuated
+    double tau = 0.0;
+    for (int k = 0; k < actuated; ++k) {
+      if (k * kT + delay_of_cycle(k) <= t) tau = u[k];  // k increasing: the newest due
+    }
+    return tau;
+  }
+  double speed_at(double t, int actuated) const {  // integral of torque_at, kinks included
+    std::vector<double> kinks{0.0, t};
+    for (int k = 0; k < actuated; ++k) {
+      const double a = k * kT + delay_of_cycle(k);
+      if (a < t) kinks.push_back(a);
+    }
+    std::sort(kinks.begin(), kinks.end());
+    double w = 0.0;
+    for (std::size_t i = 0; i + 1 < kinks.size(); ++i) {
+      w += torque_at(0.5 * (kinks[i] + kinks[i + 1]), actuated) * (kinks[i + 1] - kinks[i]);
+    }
+    return w / kJ;
+  }
+};
+
+EmulatorConfig with_change(double at_s, double d_new) {
+  EmulatorConfig c = config();
+  c.delay_change = model::DelayChange{at_s, d_new};
+  return c;
+}
+
+TEST(EmulatorCore, DelayChangeActsFromTheCycleAtItsTimeOn) {
+  // d = 4.5 T until the cycle at 1 s (SYNC 25), 6.5 T from it on. Steps computed in cycles 10
+  // and 24 (old delay) and 25 and 40 (new): the shaft's slope changes at
+  // 10 T + 4.5 T = 0.58 s, 24 T + 4.5 T = 1.14 s, 25 T + 6.5 T = 1.26 s, 40 T + 6.5 T = 1.86 s.
+  const double d_new = 6.5 * kT;
+  const int n = 80;
+  DelayChangeRun run{1.0, d_new, std::vector<double>(n, 0.0)};
+  for (int k = 0; k < n; ++k)
+    run.u[k] = k < 10 ? 0.0 : k < 24 ? 5.0 : k < 25 ? -3.0 : k < 40 ? 8.0 : 2.0;
+  EmulatorCore e(with_change(1.0, d_new));
+  std::vector<double> ts, ws;
+  for (int k = 0; k < n; ++k) {
+    const double t = k * kT;
+    const auto s = e.on_sync(t);
+    ASSERT_TRUE(s);
+    EXPECT_NEAR(s->speed_radps, run.speed_at(t, std::max(k - 1, 0)), 1e-10) << k;
+    if (k > 0) e.on_actuated(run.u[k - 1], 0.0, kDrive, t);
+    for (const double f : {0.25, 0.5, 0.75}) {  // between the SYNCs
+      e.advance_to(t + f * kT);
+      EXPECT_EQ(e.drive_torque(), run.torque_at(t + f * kT, k)) << k << " " << f;
+      ts.push_back(t + f * kT);
+      ws.push_back(e.speed());
+    }
+  }
+  // Where the slope changes: the intersection of the lines through the samples on either side.
+  auto line_at = [&](double t0) {  // slope and intercept through the two samples from t0 on
+    std::size_t i = 0;
+    while (ts[i] < t0) ++i;
+    const double slope = (ws[i + 1] - ws[i]) / (ts[i + 1] - ts[i]);
+    return std::pair<double, double>{slope, ws[i] - slope * ts[i]};
+  };
+  struct Kink {
+    double expected, before, after;  // the kink, and sample windows inside its two segments
+  };
+  for (const Kink x : {Kink{0.58, 0.45, 0.7}, Kink{1.14, 1.0, 1.16}, Kink{1.26, 1.16, 1.4},
+                       Kink{1.86, 1.7, 2.0}}) {
+    const auto [a1, b1] = line_at(x.before);
+    const auto [a2, b2] = line_at(x.after);
+    ASSERT_NE(a1, a2) << x.expected;
+    EXPECT_NEAR((b1 - b2) / (a2 - a1), x.expected, 1e-9) << x.expected;
+  }
+  // The applied delays, by cycle: cycles 0..24 before the change, 25..78 from it on.
+  EXPECT_EQ(e.applied_delay().count(), 25u);
+  EXPECT_NEAR(e.applied_delay().min(), kD, kEps);
+  EXPECT_NEAR(e.applied_delay().max(), kD, kEps);
+  EXPECT_EQ(e.applied_delay_after_change().count(), static_cast<std::uint64_t>(n - 1 - 25));
+  EXPECT_NEAR(e.applied_delay_after_change().min(), d_new, kEps);
+  EXPECT_NEAR(e.applied_delay_after_change().max(), d_new, kEps);
+  EXPECT_EQ(e.stats().commands_superseded, 0u);  // a longer delay: a gap, the old torque held
+}
+
+TEST(EmulatorCore, AShorterDelayFromTheChangeSupersedesTheOlderTorquesStillPending) {
+  // d = 4.5 T, then 2 T from the cycle at 1 s: cycle 25's torque acts at 1.08 s, before those of
+  // cycles 23 and 24 (1.10 s, 1.14 s), which it supersedes; cycle 22's (1.06 s) acts first.
+  const double d_new = 2.0 * kT;
+  const int n = 60;
+  DelayChangeRun run{1.0, d_new, std::vector<double>(n, 0.0)};
+  for (int k = 0; k < n; ++k) run.u[k] = static_cast<double>(k);  // which cycle is in effect
+  struct At {
+    double t, cycle;
+  };
+  // By hand: the cycle whose torque is in effect at t.
+  const std::vector<At> by_hand{{1.01, 20.0}, {1.03, 21.0}, {1.07, 22.0}, {1.09, 25.0},
+                                {1.11, 25.0}, {1.13, 26.0}, {1.15, 26.0}, {1.17, 27.0}};
+  EmulatorCore e(with_change(1.0, d_new));
+  for (int k = 0; k < n; ++k) {
+    const double t = k * kT;
+    ASSERT_TRUE(e.on_sync(t));
+    EXPECT_NEAR(e.speed(), run.speed_at(t, std::max(k - 1, 0)), 1e-10) << k;
+    if (k > 0) e.on_actuated(run.u[k - 1], 0.0, kDrive, t);
+    for (const double f : {0.1, 0.3, 0.5, 0.7, 0.9}) {
+      e.advance_to(t + f * kT);
+      EXPECT_EQ(e.drive_torque(), run.torque_at(t + f * kT, k)) << k << " " << f;
+    }
+  }
+  EXPECT_EQ(e.stats().commands_superseded, 2u);
+  EXPECT_EQ(e.stats().commands_late, 0u);
+
+  EmulatorCore h(with_change(1.0, d_new));
+  std::size_t next = 0;
+  for (int k = 0; k < 32; ++k) {
+    (void)h.on_sync(k * kT);
+    if (k > 0) h.on_actuated(static_cast<double>(k - 1), 0.0, kDrive, k * kT);
+    for (; next < by_hand.size() && by_hand[next].t < (k + 1) * kT; ++next) {
+      h.advance_to(by_hand[next].t);
+      EXPECT_EQ(h.drive_torque(), by_hand[next].cycle) << by_hand[next].t;
+    }
+  }
+  EXPECT_EQ(next, by_hand.size());
+}
+
 TEST(EmulatorCore, ValidateRefusesADelayShorterThanOnePeriod) {
   EmulatorConfig c = config();
   c.delay_s = kT - 1e-6;
@@ -358,6 +488,20 @@ TEST(EmulatorCore, ValidateRefusesADelayShorterThanOnePeriod) {
   c = config();
   c.torque_limit_nm = 0.0;
   EXPECT_THROW(validate(c), model::ParameterError);
+  // The delay change: a delay of at least one period, from a time >= 0.
+  auto refusal = [](const EmulatorConfig& x) {
+    try {
+      validate(x);
+    } catch (const model::ParameterError& ex) {
+      return std::string(ex.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_NE(refusal(with_change(1.0, kT - 1e-6)).find("delay_change.delay_s"), std::string::npos);
+  EXPECT_NE(refusal(with_change(-0.5, kD)).find("delay_change.at_s"), std::string::npos);
+  EXPECT_NE(refusal(with_change(std::nan(""), kD)).find("delay_change.at_s"), std::string::npos);
+  EXPECT_THROW(EmulatorCore{with_change(1.0, 0.0)}, model::ParameterError);
+  EXPECT_NO_THROW(validate(with_change(0.0, kT)));
 }
 
 }  // namespace

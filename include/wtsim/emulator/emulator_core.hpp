@@ -8,7 +8,12 @@
 //                     (k0 + lambda0) T - T more (+ injected jitter), so that the torque acts
 //                     (k0 + lambda0) T after the SYNC of the cycle that computed it, and holds it
 //                     (zero-order hold) until the next one does. A torque whose instant has
-//                     passed takes effect at once (counted late).
+//                     passed takes effect at once (counted late). A torque supersedes the
+//                     torques of earlier cycles for the same machine not yet in effect that
+//                     would take effect after it (counted superseded): the drive holds its
+//                     newest target (only a shortened delay, or a jitter above T/2, does that).
+//                     With a delay change, a cycle whose SYNC is at or after at_s takes the new
+//                     delay (model::DelaySchedule).
 //   set_now(t):       one machine's torque at once, outside the delay line: what a drive does on
 //                     its own (its stop ramp, its power stage off), or a measured generator's
 //                     own controller
@@ -25,6 +30,7 @@
 #include <random>
 
 #include "wtsim/dsp/histogram.hpp"
+#include "wtsim/model/delay_schedule.hpp"
 #include "wtsim/model/plant.hpp"
 
 namespace wtsim::emulator {
@@ -49,6 +55,8 @@ struct EmulatorConfig {
   double inertia_kgm2 = 0.72;
   double viscous_friction_nms = 0.0;
   double delay_s = 0.18;  // (k0 + lambda0) T, from the SYNC of the command's cycle; >= period_s
+  // From the cycle whose SYNC is at or after at_s (>= 0) on, a new delay (>= period_s).
+  std::optional<model::DelayChange> delay_change;
   double substep_s = 1e-3;
   double initial_speed_radps = 0.0;
   double initial_torque_nm = 0.0;  // the drive motor's, held until the first actuation acts
@@ -63,14 +71,19 @@ struct EmulatorConfig {
 };
 // Setup: throws model::ParameterError naming the field.
 void validate(const EmulatorConfig& c);
+// The delay of each cycle's torque: delay_s, then delay_change's.
+inline model::DelaySchedule delay_schedule(const EmulatorConfig& c) {
+  return {c.delay_s, c.delay_change};
+}
 
 struct EmulatorStats {
   std::uint64_t syncs = 0;
   std::uint64_t actuations = 0;
-  std::uint64_t commands_late = 0;     // took effect after their instant
-  std::uint64_t commands_dropped = 0;  // delay line full
-  std::uint64_t feedback_dropped = 0;  // injected
-  std::uint64_t direct_changes = 0;    // set_now() that changed a torque
+  std::uint64_t commands_late = 0;        // took effect after their instant
+  std::uint64_t commands_dropped = 0;     // delay line full
+  std::uint64_t commands_superseded = 0;  // a newer cycle's torque took effect before them
+  std::uint64_t feedback_dropped = 0;     // injected
+  std::uint64_t direct_changes = 0;       // set_now() that changed a torque
 };
 
 inline constexpr unsigned kDrive = 1u, kGenerator = 2u;
@@ -105,8 +118,10 @@ class EmulatorCore {
   double generator_torque() const noexcept { return generator_; }
   const EmulatorStats& stats() const noexcept { return stats_; }
   const EmulatorConfig& config() const noexcept { return c_; }
-  // The delay each actuated torque was scheduled with, from its cycle's SYNC (seconds).
+  // The delay each actuated torque was scheduled with, from its cycle's SYNC (seconds): of the
+  // cycles before the delay change (every cycle without one), and of those from it on.
   const dsp::Histogram& applied_delay() const noexcept { return applied_delay_; }
+  const dsp::Histogram& applied_delay_after_change() const noexcept { return applied_delay_after_; }
 
  private:
   bool in_burst(double t) const noexcept;
@@ -117,6 +132,7 @@ class EmulatorCore {
     unsigned mask;
   };
   EmulatorConfig c_;
+  model::DelaySchedule delay_;
   model::ContinuousPlant plant_;
   double drive_;
   double generator_;
@@ -127,7 +143,7 @@ class EmulatorCore {
   double frozen_speed_ = 0.0;
   bool frozen_ = false;
   std::mt19937_64 rng_;
-  dsp::Histogram applied_delay_;
+  dsp::Histogram applied_delay_, applied_delay_after_;
   EmulatorStats stats_;
 };
 

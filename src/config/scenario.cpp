@@ -3,6 +3,7 @@
 #include "wtsim/config/drive_file.hpp"
 #include "wtsim/config/yaml_reader.hpp"
 #include "wtsim/model/aero.hpp"
+#include "wtsim/model/delay_schedule.hpp"
 
 namespace wtsim::config {
 namespace {
@@ -366,6 +367,20 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
       plant_k0 = pd->integer("k0", 0, model::kMaxDelayCycles, plant_k0);
       plant_lambda = pd->number("lambda", Range{0.0, 1.0, false, true}, plant_lambda);
       pd->finish();
+    }
+    if (auto dc = p->optional_map("delay_change")) {
+      model::DelayChange change;
+      change.at_s = dc->number("at_s", Range{0.0, s.duration_s, false, true});
+      const int k0 = dc->integer("k0", 0, model::kMaxDelayCycles);
+      const double lambda = dc->number("lambda", Range{0.0, 1.0, false, true});
+      if (s.canopen_bus && k0 < 1) {
+        dc->fail("k0",
+                 "a delay of at least one cycle (k0 >= 1) with bench.bus: canopen: a "
+                 "synchronous RPDO acts at the SYNC after the one of its cycle");
+      }
+      change.delay_s = (k0 + lambda) * d.period_s;
+      e.delay_change = change;
+      dc->finish();
     }
     p->finish();
   }

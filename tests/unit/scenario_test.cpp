@@ -139,6 +139,70 @@ TEST(Scenario, ProtectionPlantAndFaultKeys) {
       HasSubstr("longer than burst_cycles periods"));
 }
 
+// plant.delay_change: the plant's delay from a time on, all three keys required, the error
+// naming the key.
+TEST(Scenario, PlantDelayChange) {
+  const Scenario s =
+      load_scenario(kTable1, {"plant.delay_change.at_s=150.0", "plant.delay_change.k0=5",
+                              "plant.delay_change.lambda=0.2"});
+  ASSERT_TRUE(s.emulator.delay_change.has_value());
+  EXPECT_EQ(s.emulator.delay_change->at_s, 150.0);
+  EXPECT_DOUBLE_EQ(s.emulator.delay_change->delay_s, 5.2 * 0.04);
+  EXPECT_DOUBLE_EQ(s.emulator.delay_s, 4.5 * 0.04);  // before the change: the plant's (design's)
+  EXPECT_EQ(s.controller.design.delay_cycles, 4);    // the design is left alone
+  const emulator::EmulatorConfig e = sim::emulator_config(s, sim::initial_operating_point(s));
+  ASSERT_TRUE(e.delay_change.has_value());
+  EXPECT_DOUBLE_EQ(e.delay_change->delay_s, 5.2 * 0.04);
+  EXPECT_FALSE(load_scenario(kTable1).emulator.delay_change.has_value());
+  // As one mapping, and with a plant.delay of its own.
+  const Scenario m = load_scenario(
+      kTable1, {"plant.delay_change={at_s: 20, k0: 2, lambda: 0}", "plant.delay.k0=6"});
+  ASSERT_TRUE(m.emulator.delay_change.has_value());
+  EXPECT_EQ(m.emulator.delay_change->at_s, 20.0);
+  EXPECT_DOUBLE_EQ(m.emulator.delay_change->delay_s, 2.0 * 0.04);
+  EXPECT_DOUBLE_EQ(m.emulator.delay_s, 6.5 * 0.04);
+  // k0 = 0 is a delay the ideal bus's loader takes.
+  EXPECT_NO_THROW(
+      load_scenario(kTable1, {"bench.bus=ideal", "plant.delay_change.at_s=1",
+                              "plant.delay_change.k0=0", "plant.delay_change.lambda=0.5"}));
+
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.at_s=150", "plant.delay_change.lambda=0.2"}),
+              HasSubstr("key 'plant.delay_change.k0': found nothing, expected an integer in"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.k0=5", "plant.delay_change.lambda=0.2"}),
+              HasSubstr("key 'plant.delay_change.at_s'"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.at_s=150", "plant.delay_change.k0=5"}),
+              HasSubstr("key 'plant.delay_change.lambda'"));
+  EXPECT_THAT(
+      error_of(kTable1, {"plant.delay_change.at_s=300", "plant.delay_change.k0=5",
+                         "plant.delay_change.lambda=0.2"}),
+      HasSubstr("key 'plant.delay_change.at_s': found '300', expected a number in [0, 300)"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.at_s=-1", "plant.delay_change.k0=5",
+                                 "plant.delay_change.lambda=0.2"}),
+              HasSubstr("key 'plant.delay_change.at_s': found '-1'"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.at_s=150", "plant.delay_change.k0=0",
+                                 "plant.delay_change.lambda=0.2"}),
+              HasSubstr("key 'plant.delay_change.k0': found '0', expected a delay of at least one "
+                        "cycle (k0 >= 1) with bench.bus: canopen"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.at_s=150", "plant.delay_change.k0=63",
+                                 "plant.delay_change.lambda=0.2"}),
+              HasSubstr("key 'plant.delay_change.k0': found '63'"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.at_s=150", "plant.delay_change.k0=5",
+                                 "plant.delay_change.lambda=1"}),
+              HasSubstr("key 'plant.delay_change.lambda': found '1', expected a number in [0, 1)"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change.at_s=150", "plant.delay_change.k0=5",
+                                 "plant.delay_change.lambda=0.2", "plant.delay_change.when=3"}),
+              HasSubstr("unknown key 'plant.delay_change.when'"));
+  EXPECT_THAT(error_of(kTable1, {"plant.delay_change=5"}),
+              HasSubstr("key 'plant.delay_change': found '5', expected a mapping"));
+  // From a file: its line and column.
+  TempDir dir;
+  const std::string f = dir.write("d.yaml", std::string(kMinimal) +
+                                                "plant:\n  delay_change: {at_s: 20, k0: 5, "
+                                                "lambda: 0.2}\n");
+  EXPECT_THAT(error_of(f), HasSubstr("d.yaml:15:24: key 'plant.delay_change.at_s': found '20', "
+                                     "expected a number in [0, 10)"));
+}
+
 // The CANopen bus: the drive files the scenario names, their node ids overridable, the generator
 // modes, and what cannot be a CANopen bench refused with the key.
 TEST(Scenario, CanopenBusFromTheDriveFiles) {

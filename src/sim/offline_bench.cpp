@@ -247,9 +247,9 @@ RunResult run_offline(const BenchConfig& s) {
   }
 
   // References: the real turbine, raw and delayed by the plant's actual delay (the design's
-  // unless the plant key says otherwise).
+  // unless the plant key says otherwise; with plant.delay_change, the delay in effect).
   const double jt = d.target_inertia_kgm2();
-  const double delay = s.emulator.delay_s;
+  const model::DelaySchedule delay = emulator::delay_schedule(s.emulator);
   std::optional<model::ReferenceTurbine> ref_raw, ref_aligned;
   std::optional<model::ContinuousPlant> lin_raw, lin_aligned;
   if (wind_input) {
@@ -290,7 +290,10 @@ RunResult run_offline(const BenchConfig& s) {
       w_raw = lin_raw->speed();
       w_aligned = lin_aligned->speed();
       lin_raw->schedule(t, rec.delta_torque_nm);
-      lin_aligned->schedule(t + delay, rec.delta_torque_nm);
+      // With the delay of this cycle; a newer command supersedes, as on the bench.
+      const double at = t + delay.for_cycle(t);
+      lin_aligned->drop_after(at);
+      lin_aligned->schedule(at, rec.delta_torque_nm);
     }
     tel.ref_speed.push_back(w_raw);
     tel.ref_aligned_speed.push_back(w_aligned);

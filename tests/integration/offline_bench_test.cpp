@@ -10,9 +10,12 @@
 #include <stdexcept>
 #include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/control/analysis.hpp"
+#include "wtsim/model/reference_turbine.hpp"
 
 namespace wtsim::sim {
 namespace {
@@ -194,6 +197,149 @@ TEST(OfflineBench, TorqueSineRunsWithTheDefaultProtection) {
   EXPECT_EQ(r.metrics.fault, control::FaultCause::kNone);
   ASSERT_TRUE(r.metrics.deviations.has_value());
   EXPECT_GT(dev(r).ref_acc_rms, 0.0);
+}
+
+// The RMS of the bench's speed minus the delay-aligned reference's over [from_s, to_s).
+double aligned_speed_dev_rms(const RunResult& r, double from_s, double to_s) {
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k < r.telemetry.records.size(); ++k) {
+    const double t = r.telemetry.records[k].time_s;
+    if (t < from_s || t >= to_s) continue;
+    const double e = r.telemetry.records[k].speed_radps - r.telemetry.ref_aligned_speed[k];
+    sum += e * e;
+    ++n;
+  }
+  if (n == 0) throw std::runtime_error("no cycle in the window");
+  return std::sqrt(sum / n);
+}
+
+// plant.delay_change with a design that matches the plant after the change: from a few seconds
+// after it, the bench follows its aligned reference as closely as a bench whose plant has the
+// new delay throughout (same wind), the delay longer (4.5 T to 5.2 T) or shorter (5 T to 4.5 T)
+// than before.
+TEST(OfflineBench, DelayChangeToTheDesignFollowsAsAPlantWithTheNewDelayThroughout) {
+  struct Case {
+    const char *old_k0, *old_lambda, *new_k0, *new_lambda;
+  };
+  for (const Case& x : {Case{"4", "0.5", "5", "0.2"}, Case{"5", "0", "4", "0.5"}}) {
+    const std::vector<std::string> design{"duration_s=60",
+                                          std::string("bench.delay.k0=") + x.new_k0,
+                                          std::string("bench.delay.lambda=") + x.new_lambda};
+    std::vector<std::string> changed = design;
+    changed.insert(changed.end(),
+                   {std::string("plant.delay.k0=") + x.old_k0,
+                    std::string("plant.delay.lambda=") + x.old_lambda, "plant.delay_change.at_s=20",
+                    std::string("plant.delay_change.k0=") + x.new_k0,
+                    std::string("plant.delay_change.lambda=") + x.new_lambda});
+    const RunResult c = run_offline(config::load_scenario(kTable1, changed));
+    const RunResult t = run_offline(config::load_scenario(kTable1, design));
+    ASSERT_TRUE(c.metrics.stable()) << x.old_k0;
+    ASSERT_TRUE(t.metrics.stable()) << x.old_k0;
+    const double after_c = aligned_speed_dev_rms(c, 25.0, 60.0);
+    const double after_t = aligned_speed_dev_rms(t, 25.0, 60.0);
+    EXPECT_GT(after_t, 0.05) << x.old_k0;  // the turbulent run's own deviation, not rounding
+    EXPECT_NEAR(after_c, after_t, 0.1 * after_t) << x.old_k0;
+    // Before the change the two plants differ, and so do the runs.
+    EXPECT_GT(std::abs(aligned_speed_dev_rms(c, 5.0, 20.0) - aligned_speed_dev_rms(t, 5.0, 20.0)),
+              1e-3)
+        << x.old_k0;
+  }
+}
+
+// The aligned reference follows the plant's delay: up to the change plus the shorter of the two
+// delays it is the reference turbine with the old delay (to rounding), and from a few seconds
+// after the change on it is the one with the new delay throughout, the difference decaying.
+TEST(OfflineBench, DelayChangeAlignedReferenceFollowsThePlantsDelay) {
+  for (const auto& [k0, lambda] : {std::pair{5, 0.2}, std::pair{3, 0.25}}) {
+    const double at = 20.0, d_old = 4.5 * 0.04, d_new = (k0 + lambda) * 0.04;
+    const config::Scenario s =
+        config::load_scenario(kTable1, {"duration_s=60", "plant.delay_change.at_s=20",
+                                        "plant.delay_change.k0=" + std::to_string(k0),
+                                        "plant.delay_change.lambda=" + std::to_string(lambda)});
+    const RunResult r = run_offline(s);
+    ASSERT_TRUE(r.metrics.stable());
+    const model::Turbine turbine(s.turbine);
+    const model::Wind wind = model::Wind::build(s.wind, s.duration_s);
+    const double jt = s.controller.design.target_inertia_kgm2();
+    model::ReferenceTurbine old_ref(turbine, wind, jt, d_old, s.reference_step_s,
+                                    r.initial_speed_radps);
+    model::ReferenceTurbine new_ref(turbine, wind, jt, d_new, s.reference_step_s,
+                                    r.initial_speed_radps);
+    double max_before = 0.0, max_early = 0.0, max_late = 0.0, max_old_new = 0.0;
+    for (std::size_t k = 0; k < r.telemetry.records.size(); ++k) {
+      const double t = static_cast<double>(k) * 0.04;
+      old_ref.advance_to(t);
+      new_ref.advance_to(t);
+      const double w = r.telemetry.ref_aligned_speed[k];
+      if (t < at + std::min(d_old, d_new)) {
+        max_before = std::max(max_before, std::abs(w - old_ref.speed()));
+      } else if (t >= at + 5.0 && t < at + 10.0) {
+        max_early = std::max(max_early, std::abs(w - new_ref.speed()));
+        max_old_new = std::max(max_old_new, std::abs(old_ref.speed() - new_ref.speed()));
+      } else if (t >= at + 30.0) {
+        max_late = std::max(max_late, std::abs(w - new_ref.speed()));
+      }
+    }
+    EXPECT_LT(max_before, 1e-12) << k0;  // the same computation: equal
+    // The two delays' references differ by much more than the aligned one differs from the new
+    // delay's, and that difference (the state at the change) decays.
+    EXPECT_GT(max_old_new, 0.05) << k0;
+    EXPECT_LT(max_early, 0.5 * max_old_new) << k0;
+    EXPECT_LT(max_late, 0.1 * max_early) << k0;
+    EXPECT_LT(max_late, 0.01) << k0;
+  }
+}
+
+// The linear input's aligned reference with a delay change: Delta T_k held from
+// k T + d(k T), the newest cycle's due in effect (a shorter delay supersedes), integrated by
+// P/J_t: w(t) = w0 + (1/J_t) integral of the held Delta T, against the telemetry's, segment by
+// segment.
+TEST(OfflineBench, DelayChangeLinearAlignedReferenceHoldsEachCyclesDeltaTFromItsDelay) {
+  for (const auto& [k0, lambda] : {std::pair{5, 0.0}, std::pair{3, 0.25}}) {
+    const double at = 5.0, d_old = 4.5 * 0.04, d_new = (k0 + lambda) * 0.04;
+    config::Scenario s = sine("suppressor", 10.0);
+    s.emulator.delay_change = model::DelayChange{at, d_new};
+    const RunResult r = run_offline(s);
+    ASSERT_TRUE(r.metrics.stable()) << k0 << ": " << r.metrics.stop_reason;
+    const auto& recs = r.telemetry.records;
+    const double jt = s.controller.design.target_inertia_kgm2();
+    std::vector<double> acts(recs.size());  // when each cycle's Delta T takes effect
+    for (std::size_t k = 0; k < recs.size(); ++k) {
+      const double tk = static_cast<double>(k) * 0.04;
+      acts[k] = tk + (tk >= at - 1e-9 ? d_new : d_old);
+    }
+    auto held = [&](double t) {  // the newest cycle's Delta T due at t; Delta T(0) before
+      double v = recs[0].delta_torque_nm;
+      for (std::size_t k = 0; k < recs.size() && static_cast<double>(k) * 0.04 < t; ++k) {
+        if (acts[k] <= t) v = recs[k].delta_torque_nm;
+      }
+      return v;
+    };
+    std::vector<double> breaks(acts);
+    for (std::size_t k = 0; k < recs.size(); ++k) breaks.push_back(static_cast<double>(k) * 0.04);
+    std::sort(breaks.begin(), breaks.end());
+    double w = r.initial_speed_radps, from = 0.0, worst = 0.0;
+    std::size_t b = 0;
+    for (std::size_t k = 0; k < recs.size(); ++k) {
+      const double tk = static_cast<double>(k) * 0.04;
+      for (; b < breaks.size() && breaks[b] <= tk; ++b) {
+        w += held(0.5 * (from + breaks[b])) * (breaks[b] - from) / jt;
+        from = breaks[b];
+      }
+      const double expected = w + held(0.5 * (from + tk)) * (tk - from) / jt;
+      worst = std::max(worst, std::abs(r.telemetry.ref_aligned_speed[k] - expected));
+    }
+    EXPECT_LT(worst, 1e-9) << k0;
+    // And it differs from the reference without the change.
+    const RunResult plain = run_offline(sine("suppressor", 10.0));
+    double apart = 0.0;
+    for (std::size_t k = 0; k < recs.size(); ++k) {
+      apart = std::max(
+          apart, std::abs(r.telemetry.ref_aligned_speed[k] - plain.telemetry.ref_aligned_speed[k]));
+    }
+    EXPECT_GT(apart, 1e-3) << k0;
+  }
 }
 
 TEST(OfflineBench, TelemetryCsvTimeFirstWithUnits) {

@@ -85,8 +85,12 @@ int run(const Options& o) {
 
   const rt::RtStatus rts =
       apps::enter_realtime_for(s.realtime.priority, s.realtime.cpu, o.best_effort);
-  spdlog::info("wtsim-emulator: {} on {}, J_s = {} kg m^2, delay {} s, sub-step {} s, nodes {}{}",
-               o.config, o.interface, ec.inertia_kgm2, ec.delay_s, ec.substep_s,
+  const std::string change = ec.delay_change
+                                 ? fmt::format(" ({} s from the cycle at {} s on)",
+                                               ec.delay_change->delay_s, ec.delay_change->at_s)
+                                 : std::string();
+  spdlog::info("wtsim-emulator: {} on {}, J_s = {} kg m^2, delay {} s{}, sub-step {} s, nodes {}{}",
+               o.config, o.interface, ec.inertia_kgm2, ec.delay_s, change, ec.substep_s,
                drive.config().node_id,
                generator ? " and " + std::to_string(generator->config().node_id) : "");
 
@@ -124,8 +128,15 @@ int run(const Options& o) {
   const emulator::EmulatorStats& st = core.stats();
   const bench::EmulatorNodeStats& ns = node.stats();
   const can::BusStats& bs = socket.stats();
-  const double configured = ec.delay_s;
+  // The applied delays against the configured ones: before the delay change (throughout without
+  // one) and from it on. The error: the p99 or the minimum the farthest from its configured.
   const dsp::Histogram& d = core.applied_delay();
+  const dsp::Histogram& d_after = core.applied_delay_after_change();
+  auto delay_error = [](const dsp::Histogram& h, double configured) {
+    return h.count() == 0 ? 0.0
+                          : std::max(std::abs(h.percentile(0.99) - configured),
+                                     std::abs(h.min() - configured));
+  };
   nlohmann::json j;
   j["program"] = "wtsim-emulator";
   j["config"] = o.config;
@@ -155,13 +166,17 @@ int run(const Options& o) {
   j["nodes"] = nodes;
   j["faulted_at_exit"] = node.any_fault();
   j["applied_torque_at_exit_nm"] = core.applied_torque();
-  j["configured_delay_s"] = configured;
+  j["commands_superseded"] = st.commands_superseded;
+  j["configured_delay_s"] = ec.delay_s;
   j["applied_delay_s"] = apps::histogram_json(d, 1.0);
-  j["applied_delay_error_p99_of_period"] =
-      d.count() == 0
-          ? 0.0
-          : std::max(std::abs(d.percentile(0.99) - configured), std::abs(d.min() - configured)) /
-                ec.period_s;
+  double error = delay_error(d, ec.delay_s);
+  if (ec.delay_change) {  // emulator time: seconds since the emulator started
+    j["delay_change_at_s"] = ec.delay_change->at_s;
+    j["configured_delay_after_change_s"] = ec.delay_change->delay_s;
+    j["applied_delay_after_change_s"] = apps::histogram_json(d_after, 1.0);
+    error = std::max(error, delay_error(d_after, ec.delay_change->delay_s));
+  }
+  j["applied_delay_error_p99_of_period"] = error / ec.period_s;
   j["tick_latency_us"] = apps::histogram_json(tick_latency, 1e6);
   j["ticks"] = ticks;
   j["final_speed_radps"] = core.speed();

@@ -484,9 +484,12 @@ nlohmann::json finite_or_null(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
 
-nlohmann::json to_json(const ident::Result& r, const IdentifyCliOptions& o) {
+}  // namespace
+
+nlohmann::json identify_json(const ident::Result& r, const std::string& run, int k0_min,
+                             double torque_quantum_nm, const std::string& covariance) {
   nlohmann::json j;
-  j["run"] = o.run;
+  j["run"] = run;
   if (r.estimate) {
     const ident::Estimate& e = *r.estimate;
     j["k0"] = e.k0;
@@ -504,7 +507,7 @@ nlohmann::json to_json(const ident::Result& r, const IdentifyCliOptions& o) {
     j["k0_log_likelihood_ratio"] = finite_or_null(e.k0_log_likelihood_ratio);
     nlohmann::json by_k0 = nlohmann::json::object();
     for (std::size_t i = 0; i < e.rms_by_k0.size(); ++i) {
-      by_k0[std::to_string(o.k0_min + static_cast<int>(i))] = finite_or_null(e.rms_by_k0[i]);
+      by_k0[std::to_string(k0_min + static_cast<int>(i))] = finite_or_null(e.rms_by_k0[i]);
     }
     j["residual_rms_by_k0"] = by_k0;
     j["residual_torque_rms_nm"] = e.residual_torque_rms_nm;
@@ -513,7 +516,7 @@ nlohmann::json to_json(const ident::Result& r, const IdentifyCliOptions& o) {
     j["friction_se"] = e.friction_se;
     j["confidence"] = 0.95;
     j["interval"] = "student-t";
-    j["covariance"] = o.covariance;
+    j["covariance"] = covariance;
     if (e.covariance == ident::Covariance::kNeweyWest) j["hac_lag"] = e.hac_lag;
     j["t_quantile"] = e.t_quantile;
     j["period_s"] = e.period_s;
@@ -534,7 +537,7 @@ nlohmann::json to_json(const ident::Result& r, const IdentifyCliOptions& o) {
                    {"held_feedback", r.excluded.held},
                    {"faulted", r.excluded.faulted},
                    {"limited", r.excluded.limited}};
-  j["torque_quantum_nm"] = o.torque_quantum_nm;
+  j["torque_quantum_nm"] = torque_quantum_nm;
   j["determined"] = r.ok();
   if (!r.ok()) {
     j["refused"] = std::string(ident::to_string(r.refusal));
@@ -542,6 +545,19 @@ nlohmann::json to_json(const ident::Result& r, const IdentifyCliOptions& o) {
   }
   return j;
 }
+
+void write_identification(const ident::Result& r, const std::string& run, int k0_min,
+                          const std::string& json_path, const std::string& fragment_path) {
+  if (!json_path.empty()) {
+    io::write_file_atomically(json_path,
+                              identify_json(r, run, k0_min, 0.0, "newey-west").dump(2) + "\n");
+  }
+  if (!fragment_path.empty() && r.ok()) {
+    io::write_file_atomically(fragment_path, bench_fragment_yaml(*r.estimate, run));
+  }
+}
+
+namespace {
 
 void print_text(const ident::Result& r, const IdentifyCliOptions& o) {
   if (!r.estimate) return;
@@ -628,7 +644,8 @@ int run_identify(const IdentifyCliOptions& o) {
     throw std::runtime_error(o.run + ": " + r.reason);
   }
   if (o.json) {
-    std::cout << to_json(r, o).dump(2) << '\n';
+    std::cout << identify_json(r, o.run, o.k0_min, o.torque_quantum_nm, o.covariance).dump(2)
+              << '\n';
   } else {
     print_text(r, o);
   }

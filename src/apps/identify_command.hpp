@@ -1,6 +1,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
 #include <string>
@@ -58,5 +59,16 @@ std::vector<ident::CycleSample> read_candump_log(const std::string& path, const 
 // The --out fragment: the bench as identified, for a scenario (bench: delay.k0, delay.lambda,
 // inertia_kgm2, viscous_friction_nms), with the same as --set options in a comment.
 std::string bench_fragment_yaml(const ident::Estimate& e, const std::string& run);
+
+// The estimate as `wtsim identify --json` prints it: the keys (k0, lambda, inertia_kgm2,
+// viscous_friction_nms, lambda_ci, inertia_ci, friction_ci, k0_margin, residual_rms, cycles),
+// how they came about, and determined / refused / reason.
+nlohmann::json identify_json(const ident::Result& r, const std::string& run, int k0_min,
+                             double torque_quantum_nm, const std::string& covariance);
+// An identification run's outputs (wtsim simulate --out, wtsim-controller --identify), written
+// atomically: the estimate as JSON (json_path; none when empty) and, when it is determined, the
+// design fragment (fragment_path; none when empty).
+void write_identification(const ident::Result& r, const std::string& run, int k0_min,
+                          const std::string& json_path, const std::string& fragment_path);
 
 }  // namespace wtsim::apps

@@ -1,5 +1,7 @@
 #include "simulate_command.hpp"
 
+#include "identify_command.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -34,6 +36,16 @@ int run_simulate(const SimulateOptions& o) {
     io::write_file_atomically(std::filesystem::path(o.out) / "telemetry.csv",
                               sim::telemetry_csv(r.telemetry));
     io::write_file_atomically(std::filesystem::path(o.out) / "summary.json", j.dump(2) + "\n");
+    if (r.identification) {  // the identification window, as wtsim identify would see it
+      const std::filesystem::path dir(o.out);
+      const control::ExcitationConfig& x = s.controller.excitation;
+      char window[96];
+      std::snprintf(window, sizeof window, " (its identification window, %g to %g s)", x.start_s,
+                    x.end_s());
+      write_identification(*r.identification, (dir / "telemetry.csv").string() + window,
+                           s.controller.tuning.k0_min, (dir / "identification.json").string(),
+                           (dir / "identified-bench.yaml").string());
+    }
   }
   if (o.json) {
     std::cout << j.dump(2) << '\n';
@@ -79,7 +91,10 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("scenario", o->scenario, "scenario YAML file")->required();
   cmd->add_option("--set", o->sets, "override a key: --set bench.delay.k0=3 (repeatable)");
   cmd->add_flag("--json", o->json, "print the metrics as one JSON object");
-  cmd->add_option("--out", o->out, "write telemetry.csv and summary.json to this directory");
+  cmd->add_option("--out", o->out,
+                  "write telemetry.csv and summary.json to this directory (and, with an "
+                  "identification block, identification.json and, when determined, "
+                  "identified-bench.yaml)");
   cmd->callback([o] {
     if (run_simulate(*o) != 0) throw CLI::RuntimeError(1);
   });

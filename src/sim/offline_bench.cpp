@@ -357,7 +357,7 @@ RunResult run_offline(const BenchConfig& s) {
     m.watchdog_trips = bus->emulator().stats().watchdog_trips;
   }
   MetricInputs in{period,
-                  static_cast<std::size_t>(s.settle_s / period),
+                  metrics_settle_samples(s),
                   s.hf_cutoff_hz,
                   &speed,
                   &accel,
@@ -366,7 +366,8 @@ RunResult run_offline(const BenchConfig& s) {
                   &tel.ref_aligned_speed,
                   &tel.ref_aligned_accel};
   m = compute_metrics(in, std::move(m));
-  m.tuning = tuning_record(controller, tel.records);
+  if (cc.excitation.enabled()) r.identification = identify_window(tel.records, cc);
+  m.tuning = tuning_record(controller, r.identification ? &*r.identification : nullptr);
   return r;
 }
 
@@ -396,8 +397,17 @@ DesignRecord design_record(const model::CompensationDesign& d) {
 
 }  // namespace
 
+std::size_t metrics_settle_samples(const BenchConfig& s) {
+  const control::ControllerConfig& cc = s.controller;
+  double from = s.settle_s;
+  if (cc.excitation.enabled()) {
+    from = std::max(from, cc.excitation.end_s() + cc.tuning.switch_ramp_s);
+  }
+  return static_cast<std::size_t>(from / cc.design.period_s);
+}
+
 std::optional<Tuning> tuning_record(const control::ControllerCore& core,
-                                    std::span<const control::ControlRecord> records) {
+                                    const ident::Result* batch) {
   const control::ControllerConfig& cc = core.config();
   const control::SelfTuning& st = core.tuning();
   const bool window = cc.excitation.enabled();
@@ -425,8 +435,8 @@ std::optional<Tuning> tuning_record(const control::ControllerCore& core,
     r.lambda_half_width = e.lambda_half_width;
     r.inertia_half_width = e.inertia_half_width;
   }
-  if (window) {
-    const ident::Result b = identify_window(records, cc);
+  if (batch != nullptr) {
+    const ident::Result& b = *batch;
     EstimateRecord& r = t.identification.emplace();
     r.source = "batch";
     r.determined = b.ok();

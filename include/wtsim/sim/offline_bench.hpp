@@ -78,6 +78,8 @@ struct RunResult {
   Telemetry telemetry;
   Metrics metrics;
   double initial_speed_radps = 0.0;
+  // The batch identification of the identification window (identify_window), when there is one.
+  std::optional<ident::Result> identification;
 };
 
 // Throws std::runtime_error on a scenario that cannot be built (e.g. a wind file too short).
@@ -88,10 +90,14 @@ RunResult run_offline(const BenchConfig& s);
 // history), over the self-tuning's k0 range.
 ident::Result identify_window(std::span<const control::ControlRecord> records,
                               const control::ControllerConfig& cc);
-// The run's design and estimates: none for a configured design without an identification
-// window. The same offline and in real time (wtsim-controller's summary).
+// The run's design and estimates (batch: identify_window's result, when there is a window): none
+// for a configured design without an identification window. The same offline and in real time
+// (wtsim-controller's summary).
 std::optional<Tuning> tuning_record(const control::ControllerCore& core,
-                                    std::span<const control::ControlRecord> records);
+                                    const ident::Result* batch);
+// The metrics window's first sample: after settle_s, and after the identification window and the
+// switch's ramp (the excitation is not the turbine's).
+std::size_t metrics_settle_samples(const BenchConfig& s);
 
 // For a process that does run after run (wtsim simulate/campaign, the benchmark): glibc's
 // malloc keeps what a run frees for the next, instead of returning it to the kernel and taking

@@ -114,16 +114,22 @@ wtsim_layer(wtsim_campaign campaign)
 target_link_libraries(wtsim_campaign PUBLIC wtsim_config PRIVATE wtsim_io Threads::Threads
                       nlohmann_json::nlohmann_json)
 
+# The identification's readers and writers (telemetry CSV, candump log, the estimate's JSON and
+# the design fragment): wtsim identify and simulate, and wtsim-controller --identify.
+add_library(wtsim_identify_io STATIC apps/identify_command.cpp)
+target_link_libraries(wtsim_identify_io PUBLIC wtsim_config wtsim_ident wtsim_io CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
+target_include_directories(wtsim_identify_io PUBLIC apps)
+
 add_executable(wtsim
   apps/wtsim_main.cpp
   apps/analyze_command.cpp
   apps/simulate_command.cpp
   apps/campaign_command.cpp
-  apps/identify_command.cpp
 )
 target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
-target_link_libraries(wtsim PRIVATE wtsim_campaign wtsim_ident wtsim_io CLI11::CLI11
+target_link_libraries(wtsim PRIVATE wtsim_campaign wtsim_identify_io wtsim_io CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 install(TARGETS wtsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
@@ -145,7 +151,7 @@ target_include_directories(wtsim_sd_notify PUBLIC apps)
 
 add_executable(wtsim-controller apps/controller_main.cpp)
 target_link_libraries(wtsim-controller PRIVATE wtsim_rt_apps wtsim_sd_notify wtsim_socketcan
-                      wtsim_config wtsim_io)
+                      wtsim_config wtsim_identify_io wtsim_io)
 add_executable(wtsim-emulator apps/emulator_main.cpp)
 target_link_libraries(wtsim-emulator PRIVATE wtsim_rt_apps wtsim_socketcan wtsim_config wtsim_io)
 install(TARGETS wtsim-controller wtsim-emulator RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

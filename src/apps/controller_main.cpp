@@ -25,14 +25,23 @@
 //   - SIGINT/SIGTERM: the same ramp and clean stop, then exit 0.
 //
 // Exit status: 0 after a clean stop (duration reached, or a signal); 2 on bad configuration or
-// missing rights; 3 after a trip; 4 when the start-up failed.
+// missing rights; 3 after a trip; 4 when the start-up failed; 5 when --identify's estimate was
+// refused (the data could not determine the plant: the reason is logged and in the JSON).
+//
+// --identify DIR: the scenario's identification block runs (its excitation added to the
+// compensated command, the protection active); after the run its window is identified off the
+// loop, as `wtsim identify` would on the telemetry, into DIR/identification.json and
+// DIR/identified-bench.yaml. compensation.design identified or tracking redesign in the loop
+// (the core's self-tuning); the summary's "tuning" records the designs and the estimates.
 
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <filesystem>
 #include <optional>
 
+#include "identify_command.hpp"
 #include "rt_support.hpp"
 #include "sd_supervisor.hpp"
 #include "wtsim/bench/controller_node.hpp"
@@ -47,6 +56,7 @@ namespace {
 
 struct Options : apps::CommonOptions {
   std::string telemetry;
+  std::string identify;
   bool reset_drive_fault = false;
 };
 
@@ -56,6 +66,17 @@ int run(const Options& o) {
   const double period = s.controller.design.period_s;
   const double duration = o.duration_s > 0.0 ? o.duration_s : s.duration_s;
   const auto cycles = static_cast<std::uint64_t>(std::llround(duration / period)) + 1;
+  const control::ExcitationConfig& excitation = s.controller.excitation;
+  if (!o.identify.empty() && !excitation.enabled()) {
+    throw std::runtime_error("--identify " + o.identify + ": " + o.config +
+                             " has no identification block (excitation, amplitude_nm, "
+                             "duration_s) to run");
+  }
+  if (!o.identify.empty() && excitation.end_s() > duration + 1e-9) {
+    throw std::runtime_error("--identify: the identification window ends at " +
+                             std::to_string(excitation.end_s()) + " s, after the run's " +
+                             std::to_string(duration) + " s");
+  }
 
   // Setup: everything allocated, opened and bound before the loop.
   std::optional<model::Turbine> turbine;
@@ -85,6 +106,16 @@ int run(const Options& o) {
   bench::ControllerNode node(core, master, logged, s.can.generator_mode);
   dsp::Histogram wake(1e-6, 40000), s2c(1e-6, 40000), compute(1e-6, 40000);  // s, to 40 ms
   writer.on_tick([&sd] { sd.tick(); });  // systemd: READY=1, then WATCHDOG=1 while cycles advance
+  // The identification window's records (and the taps' history before it), for the estimate
+  // after the run: collected on the writer thread, never in the loop.
+  std::vector<control::ControlRecord> window;
+  if (excitation.enabled()) {
+    const double from = excitation.start_s - (s.controller.tuning.k0_max + 2) * period;
+    window.reserve(static_cast<std::size_t>((excitation.end_s() - from) / period) + 8);
+    writer.on_record([&window, from, to = excitation.end_s()](const control::ControlRecord& r) {
+      if (r.time_s >= from - 1e-9 && r.time_s < to) window.push_back(r);
+    });
+  }
   apps::install_stop_signals();  // before the writer thread starts: it inherits SIGPIPE ignored
   writer.start();
 
@@ -291,6 +322,43 @@ int run(const Options& o) {
   j["log_events_dropped"] = writer.events().dropped();
   j["locked_memory_kib"] = rt::locked_memory_kib();
   j["realtime"] = apps::realtime_json(rts);
+  // The identification window, estimated off the loop as wtsim identify would (the same
+  // sim::identify_window as wtsim simulate); the design and the loop's estimates.
+  std::optional<ident::Result> identified;
+  if (excitation.enabled() && !window.empty()) {
+    identified = sim::identify_window(window, s.controller);
+  }
+  const std::optional<sim::Tuning> tuning =
+      sim::tuning_record(core, identified ? &*identified : nullptr);
+  j["tuning"] = tuning ? nlohmann::json(*tuning) : nlohmann::json(nullptr);
+  if (!o.identify.empty()) {
+    const std::filesystem::path dir(o.identify);
+    std::filesystem::create_directories(dir);
+    const std::string run = o.config + " on " + o.interface + " (its identification window, " +
+                            std::to_string(excitation.start_s) + " to " +
+                            std::to_string(excitation.end_s()) + " s)";
+    if (identified) {
+      apps::write_identification(*identified, run, s.controller.tuning.k0_min,
+                                 (dir / "identification.json").string(),
+                                 (dir / "identified-bench.yaml").string());
+      if (identified->ok()) {
+        const ident::Estimate& e = *identified->estimate;
+        spdlog::info(
+            "wtsim-controller: identified k0 = {}, lambda = {:.4f} [{:.4f}, {:.4f}], "
+            "J_s = {:.4f} kg m^2 [{:.4f}, {:.4f}]: {}",
+            e.k0, e.lambda, e.lambda_ci.low, e.lambda_ci.high, e.inertia_kgm2, e.inertia_ci.low,
+            e.inertia_ci.high, (dir / "identified-bench.yaml").string());
+      } else {
+        spdlog::error("wtsim-controller: --identify: refused ({}): {}",
+                      ident::to_string(identified->refusal), identified->reason);
+      }
+    } else {
+      spdlog::error(
+          "wtsim-controller: --identify: the run ended before its identification "
+          "window");
+    }
+    if ((!identified || !identified->ok()) && exit_code == 0) exit_code = 5;
+  }
   if (!o.summary_json.empty()) io::write_file_atomically(o.summary_json, j.dump(2) + "\n");
   spdlog::info("wtsim-controller: {} cycles, {} overruns, {} feedback missing, stopped by {}",
                ns.cycles, timer.overruns(), ns.feedback_missing, stopped_by);
@@ -304,6 +372,11 @@ int main(int argc, char** argv) {
   Options o;
   apps::add_common_options(app, o, "run time (default: the scenario's duration_s)");
   app.add_option("--telemetry", o.telemetry, "write every cycle's telemetry as CSV");
+  app.add_option("--identify", o.identify,
+                 "run the scenario's identification block (its excitation added to the "
+                 "compensated command) and write the estimate to DIR/identification.json and, "
+                 "when determined, the design fragment to DIR/identified-bench.yaml (exit 5 "
+                 "when refused)");
   app.add_flag("--reset-drive-fault", o.reset_drive_fault,
                "the explicit reset: a drive found in Fault at the start-up gets the fault-reset "
                "edge (controlword bit 7) and is walked on to Operation enabled");

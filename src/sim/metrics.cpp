@@ -203,18 +203,17 @@ void to_json(json& j, const Metrics& m) {
     const std::optional<double> v = m.deviations ? f.get(*m.deviations) : std::nullopt;
     j[f.key] = v ? json(*v) : json(nullptr);
   }
-  if (!m.tuning) {
-    j["tuning"] = nullptr;
-    return;
-  }
-  const Tuning& t = *m.tuning;
-  j["tuning"] = {{"mode", t.mode},
-                 {"configured", design_json(t.configured)},
-                 {"used", design_json(t.used)},
-                 {"redesigns", t.redesigns},
-                 {"redesigned_at_s", t.redesigned_at_s},
-                 {"estimate", estimate_json(t.estimate)},
-                 {"identification", estimate_json(t.identification)}};
+  j["tuning"] = m.tuning ? json(*m.tuning) : json(nullptr);
+}
+
+void to_json(json& j, const Tuning& t) {
+  j = {{"mode", t.mode},
+       {"configured", design_json(t.configured)},
+       {"used", design_json(t.used)},
+       {"redesigns", t.redesigns},
+       {"redesigned_at_s", t.redesigned_at_s},
+       {"estimate", estimate_json(t.estimate)},
+       {"identification", estimate_json(t.identification)}};
 }
 
 void from_json(const json& j, Metrics& m) {

@@ -110,6 +110,12 @@ endforeach()
 add_test(NAME e2e_third_party_master_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_third_party_vm.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e_third_party_master_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+# The identification on the real pair: the emulator's plant mismatched against the design;
+# wtsim-controller --identify and wtsim identify on its telemetry agree with the plant, and
+# compensation.design identified redesigns the loop (check_identify.py).
+add_test(NAME e2e_identify_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_identify_vm.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
 add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
 add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)

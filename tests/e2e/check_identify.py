@@ -1,0 +1,84 @@
+#!/usr/bin/env python3
+"""Checks what tests/e2e/identify_in_vm.sh left: the emulated plant is (k0, lambda0, J_s) =
+(3, 0.7, 0.80) under a design of (4, 0.5, 0.72).
+
+  scene 1: wtsim-controller --identify exited 0 and wrote identification.json (determined) and
+           identified-bench.yaml; wtsim identify on its telemetry agrees: the same k0, lambda0
+           within 0.05 of each other and of the plant's, J_s within 3 % of the plant's.
+  scene 2: compensation.design identified: one redesign, at the window's end, to k0 = 3; the run
+           completed.
+Prints the figures. Exit 1 on the first failure."""
+import json
+import sys
+from pathlib import Path
+
+PLANT = {"k0": 3, "lambda": 0.7, "inertia_kgm2": 0.80}
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def load(p):
+    try:
+        return json.loads(Path(p).read_text())
+    except (OSError, ValueError) as e:
+        check(False, f"{p}: readable JSON ({e})")
+        return None
+
+
+def main(out):
+    out = Path(out)
+    s1 = out / "identify"
+    rc = (s1 / "controller.rc").read_text().strip() if (s1 / "controller.rc").exists() else "?"
+    check(rc == "0", f"scene 1: wtsim-controller --identify exited 0 (got {rc})")
+    online = load(s1 / "identification.json")
+    offline = load(s1 / "offline.json")
+    frag = s1 / "identified-bench.yaml"
+    check(frag.exists() and "bench:" in frag.read_text(), "scene 1: identified-bench.yaml written")
+    if online and offline:
+        for name, e in (("--identify", online), ("wtsim identify", offline)):
+            print(f"     {name}: k0 {e.get('k0')}, lambda {e.get('lambda')}, "
+                  f"J_s {e.get('inertia_kgm2')}, lambda_ci {e.get('lambda_ci')}, "
+                  f"cycles {e.get('cycles')}, determined {e.get('determined')}")
+            check(e.get("determined") is True, f"scene 1: {name} determined the plant")
+            check(e.get("k0") == PLANT["k0"], f"scene 1: {name} k0 = {PLANT['k0']}")
+            lam = e.get("lambda", float("nan"))
+            check(abs(lam - PLANT["lambda"]) <= 0.05,
+                  f"scene 1: {name} lambda {lam:.4f} within 0.05 of {PLANT['lambda']}")
+            j = e.get("inertia_kgm2", float("nan"))
+            check(abs(j / PLANT["inertia_kgm2"] - 1) <= 0.03,
+                  f"scene 1: {name} J_s {j:.4f} within 3 % of {PLANT['inertia_kgm2']}")
+        check(online.get("k0") == offline.get("k0"), "scene 1: the same k0 online and offline")
+        d = abs(online.get("lambda", 0) - offline.get("lambda", 1))
+        check(d <= 0.05, f"scene 1: lambda online and offline within 0.05 ({d:.4f})")
+    s2 = out / "identified"
+    rc = (s2 / "controller.rc").read_text().strip() if (s2 / "controller.rc").exists() else "?"
+    check(rc == "0", f"scene 2: the identified run exited 0 (got {rc})")
+    summary = load(s2 / "controller.json")
+    if summary:
+        t = summary.get("tuning") or {}
+        used = t.get("used") or {}
+        est = t.get("estimate") or {}
+        print(f"     scene 2: mode {t.get('mode')}, redesigns {t.get('redesigns')} at "
+              f"{t.get('redesigned_at_s')}, used {used}, estimate k0 {est.get('k0')} "
+              f"lambda {est.get('lambda')} J_s {est.get('inertia_kgm2')}")
+        check(t.get("mode") == "identified", "scene 2: the summary records the identified mode")
+        check(t.get("redesigns") == 1, "scene 2: one redesign")
+        at = (t.get("redesigned_at_s") or [None])[0]
+        check(at is not None and 10.0 <= at < 10.2, f"scene 2: at the window's end (10 s): {at}")
+        check(used.get("k0") == PLANT["k0"], f"scene 2: the design used has k0 = {PLANT['k0']}")
+        check(abs(used.get("lambda", 9) - PLANT["lambda"]) <= 0.05,
+              "scene 2: the design used has lambda within 0.05 of the plant's")
+    if failures:
+        print(f"{len(failures)} check(s) failed")
+        return 1
+    print("all identification checks passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1]))

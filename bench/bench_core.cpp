@@ -5,6 +5,8 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/control/controller_core.hpp"
@@ -45,9 +47,14 @@ void BM_StrategyStep(benchmark::State& state) {
 BENCHMARK(BM_StrategyStep)->DenseRange(0, 3);
 
 void BM_ControllerCoreCycle(benchmark::State& state) {
-  // The Table 1 scenario's core: Kaimal wind, MPPT turbine, suppressor at M = 10, protection on.
+  // The Table 1 scenario's core: Kaimal wind, MPPT turbine, suppressor at M = 10, protection on;
+  // arg 0: compensation.design configured, 1: tracking (the RLS bank over k0 = 1..8 and its
+  // estimate every cycle).
+  const bool tracking = state.range(0) == 1;
+  std::vector<std::string> sets;
+  if (tracking) sets.emplace_back("compensation.design=tracking");
   const wtsim::config::Scenario s =
-      wtsim::config::load_scenario(WTSIM_SOURCE_DIR "/config/scenarios/table1.yaml");
+      wtsim::config::load_scenario(WTSIM_SOURCE_DIR "/config/scenarios/table1.yaml", sets);
   const wtsim::model::Turbine turbine(s.turbine);
   const wtsim::model::Wind wind = wtsim::model::Wind::build(s.wind, s.duration_s);
   wtsim::control::ControllerCore core(s.controller, &turbine, &wind);
@@ -62,8 +69,9 @@ void BM_ControllerCoreCycle(benchmark::State& state) {
     ++k;
   }
   if (core.faulted()) state.SkipWithError("the core tripped");
+  state.SetLabel(tracking ? "tracking" : "configured");
 }
-BENCHMARK(BM_ControllerCoreCycle);
+BENCHMARK(BM_ControllerCoreCycle)->Arg(0)->Arg(1);
 
 void BM_ContinuousPlantCycle(benchmark::State& state) {
   // One 40 ms cycle of the shaft with 1 ms sub-steps and one command scheduled.

@@ -108,8 +108,8 @@ Strategy::Strategy(StrategyKind kind, const model::CompensationDesign& d)
   }
 }
 
-Strategy::Strategy(StrategyKind kind, const model::CompensationDesign& d, TransferFunction f,
-                   TransferFunction k)
+Strategy::Strategy(StrategyKind kind, const model::CompensationDesign& d, const TransferFunction& f,
+                   const TransferFunction& k)
     : kind_(kind), design_(d), f_(f), k_(k), inv_period_(1.0 / d.period_s) {
   model::validate(d);
 }

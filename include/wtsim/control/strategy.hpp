@@ -59,8 +59,8 @@ class Strategy {
   Strategy(StrategyKind kind, const model::CompensationDesign& d);
   // The same compensation loop with explicit F and K (used to study variants, e.g. the
   // paper's printed eq. 10).
-  Strategy(StrategyKind kind, const model::CompensationDesign& d, dsp::TransferFunction f,
-           dsp::TransferFunction k);
+  Strategy(StrategyKind kind, const model::CompensationDesign& d, const dsp::TransferFunction& f,
+           const dsp::TransferFunction& k);
 
   // Real-time safe. One control cycle: the unbalanced torque Delta T_k and the measured speed
   // omega_k in, the net torque command u_k out.

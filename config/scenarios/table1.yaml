@@ -15,6 +15,7 @@ bench:
 compensation:
   strategy: suppressor    # none | conventional | corrector | suppressor
   multiple: 10.0          # M, J_t = M J_s
+  design: configured      # configured | identified | tracking (self_tuning.hpp)
 input:
   type: wind              # wind | torque_sine
   frequency_hz: 1.0       # torque_sine only
@@ -41,6 +42,10 @@ protection:               # the controller's protective logic (include/wtsim/con
   frozen_sensor_cycles: 25      # speed unchanged this long while the torque should move it
   frozen_min_change_radps: 0.01
   fault_ramp_s: 0.2             # torque ramp to zero on a fault
+# identification:         # an identification run (wtsim simulate --out, wtsim-controller --identify
+#   excitation: prbs      # DIR): prbs | multisine, added to the compensated command in its window
+#   amplitude_nm: 2.0     # 2 % of the drives' 100 N m rated torque
+#   duration_s: 10.0      # with compensation.design: identified, the phase the design comes from
 can:                      # the CANopen bus (include/wtsim/bench/bus_config.hpp)
   drive_file: ../drives/wtsim-emulated.yaml                # the drive motor, node 1
   generator_file: ../drives/wtsim-emulated-generator.yaml  # the generator, node 2

@@ -1,5 +1,6 @@
 #include "wtsim/control/excitation.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -65,18 +66,30 @@ Excitation::Excitation(const ExcitationConfig& c, double period_s)
       bad("min_frequency_hz, max_frequency_hz",
           "0 < min <= max <= the Nyquist frequency " + std::to_string(nyquist) + " Hz");
     }
-    // Log-spaced, each on the grid of 1/duration (whole periods in the window), distinct.
+    // Log-spaced, each on the grid of 1/duration (whole periods in the window), distinct, in
+    // [f_min, f_max] and below the Nyquist frequency: as many as the band holds. The grid line
+    // by its index j (f = j df), so that two lines are never one frequency but for rounding.
     const double df = c.duration_s > 0.0 ? 1.0 / c.duration_s : 0.0;
-    double last = 0.0;
-    for (int i = 0; i < c.components; ++i) {
-      const double x = c.components == 1 ? 0.0 : static_cast<double>(i) / (c.components - 1);
-      double f = c.min_frequency_hz * std::pow(c.max_frequency_hz / c.min_frequency_hz, x);
-      if (df > 0.0) f = std::max(df, std::round(f / df) * df);
-      if (n_ > 0 && f <= last) f = last + (df > 0.0 ? df : 1e-6);
-      if (f > nyquist) break;
-      omega_[static_cast<std::size_t>(n_)] = 2.0 * std::numbers::pi * f;
-      last = f;
-      ++n_;
+    if (df > 0.0) {
+      const double lo = std::max(1.0, std::ceil(c.min_frequency_hz / df - 1e-9));
+      double hi = std::floor(c.max_frequency_hz / df + 1e-9);
+      if (hi * df >= nyquist * (1.0 - 1e-12)) hi -= 1.0;  // the Nyquist line has no RMS of its own
+      if (lo > hi) {
+        bad("min_frequency_hz, max_frequency_hz",
+            "a band holding a multiple of 1/duration_s (whole periods in the window) below the "
+            "Nyquist frequency");
+      }
+      double last = 0.0;
+      for (int i = 0; i < c.components; ++i) {
+        const double x = c.components == 1 ? 0.0 : static_cast<double>(i) / (c.components - 1);
+        const double f = c.min_frequency_hz * std::pow(c.max_frequency_hz / c.min_frequency_hz, x);
+        double j = std::clamp(std::round(f / df), lo, hi);
+        if (n_ > 0 && j <= last) j = last + 1.0;
+        if (j > hi) break;
+        omega_[static_cast<std::size_t>(n_)] = 2.0 * std::numbers::pi * j * df;
+        last = j;
+        ++n_;
+      }
     }
     for (int i = 0; i < n_; ++i) {
       phase_[static_cast<std::size_t>(i)] =

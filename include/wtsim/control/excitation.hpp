@@ -7,8 +7,9 @@
 //              about 1/(2 hold T) (the first null at 1/(hold T)), so that every candidate delay's
 //              taps are told apart
 //   multisine: N sines, frequencies log-spaced in [f_min, f_max] (each rounded to a multiple of
-//              1/duration, distinct), Schroeder phases phi_i = -pi i (i - 1)/N for a low crest
-//              factor; each of amplitude amplitude sqrt(2/N), so that its RMS is the PRBS's
+//              1/duration inside the band and below the Nyquist frequency, distinct: fewer than
+//              N when the band holds fewer), Schroeder phases phi_i = -pi i (i - 1)/N for a low
+//              crest factor; each of amplitude amplitude sqrt(2/N), so that its RMS is the PRBS's
 //
 // Active for t in [start_s, start_s + duration_s); zero outside.
 

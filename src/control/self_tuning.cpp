@@ -104,7 +104,9 @@ bool SelfTuning::design_from(const ident::RecursiveEstimate& e,
   model::CompensationDesign d = configured_;
   // The delay in the form the design takes, lambda0 in [0, 1).
   double k0 = e.k0, lambda = e.lambda;
-  if (lambda < 0.0) {
+  if (lambda < 0.0 && lambda + 1.0 >= 1.0) {
+    lambda = 0.0;  // just below 0: 1 + lambda rounds to 1, the form (k0, 0)
+  } else if (lambda < 0.0) {
     lambda = std::max(0.0, lambda + 1.0);
     k0 -= 1.0;
   } else if (lambda >= 1.0) {

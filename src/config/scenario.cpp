@@ -182,9 +182,9 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     tu.min_rows = static_cast<std::size_t>(
         t->integer("min_rows", 20, 1000000, static_cast<int>(tu.min_rows)));
     tu.max_lambda_half_width =
-        t->number("max_lambda_half_width", Range{0.0, 1.0, false, true}, tu.max_lambda_half_width);
+        t->number("max_lambda_half_width", Range{0.0, 1.0, true, false}, tu.max_lambda_half_width);
     tu.max_inertia_rel_half_width = t->number(
-        "max_inertia_rel_half_width", Range{0.0, 1.0, false, true}, tu.max_inertia_rel_half_width);
+        "max_inertia_rel_half_width", Range{0.0, 1.0, true, false}, tu.max_inertia_rel_half_width);
     tu.delay_tolerance_cycles =
         t->number("delay_tolerance_cycles", Range{0.0, 10.0}, tu.delay_tolerance_cycles);
     tu.inertia_tolerance = t->number("inertia_tolerance", Range{0.0, 1.0}, tu.inertia_tolerance);
@@ -232,16 +232,16 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   control::ExcitationConfig& x = cc.excitation;
   if (auto id = doc.optional_map("identification")) {
     x.kind = *control::parse_excitation(id->choice("excitation", {"prbs", "multisine"}));
-    x.amplitude_nm = id->number("amplitude_nm", Range{0.0, 1e6, false, true});
-    x.start_s = id->number("start_s", Range{0.0, s.duration_s, true, false}, x.start_s);
-    x.duration_s = id->number("duration_s", Range{0.0, s.duration_s - x.start_s, false, true});
+    x.amplitude_nm = id->number("amplitude_nm", Range{0.0, 1e6, true, false});
+    x.start_s = id->number("start_s", Range{0.0, s.duration_s, false, true}, x.start_s);
+    x.duration_s = id->number("duration_s", Range{0.0, s.duration_s - x.start_s, true, false});
     x.prbs_order = id->integer("prbs_order", 2, 24, x.prbs_order);
     x.prbs_hold_cycles = id->integer("prbs_hold_cycles", 1, 1000, x.prbs_hold_cycles);
     x.components = id->integer("components", 1, control::Excitation::kMaxComponents, x.components);
     const double nyquist = 0.5 / d.period_s;
-    x.max_frequency_hz = id->number("max_frequency_hz", Range{0.0, nyquist, false, true},
+    x.max_frequency_hz = id->number("max_frequency_hz", Range{0.0, nyquist, true, false},
                                     std::min(x.max_frequency_hz, nyquist));
-    x.min_frequency_hz = id->number("min_frequency_hz", Range{0.0, x.max_frequency_hz, false, true},
+    x.min_frequency_hz = id->number("min_frequency_hz", Range{0.0, x.max_frequency_hz, true, false},
                                     std::min(x.min_frequency_hz, x.max_frequency_hz));
     x.seed =
         static_cast<std::uint32_t>(id->integer("seed", 0, 2147483647L, static_cast<int>(x.seed)));

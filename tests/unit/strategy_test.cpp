@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "../support/alloc_counter.hpp"
@@ -248,6 +251,288 @@ TEST(Strategy, StepDoesNotAllocate) {
     for (int k = 0; k < 5000; ++k) sink += s.step(std::sin(0.01 * k), 0.001 * k);
   }
   EXPECT_EQ(guard.count(), 0u);
+  EXPECT_TRUE(std::isfinite(sink));
+}
+
+// D = J_s z^n / (J_t z^n - (J_t - J_s)((1 - l) z + l)), n = k0 + 2, written in z^-1 from the
+// header's formula: den = J_t - (J_t - J_s)(1 - l) z^-(n-1) - (J_t - J_s) l z^-n.
+TransferFunction reference_d(const CompensationDesign& d) {
+  const double js = d.shaft_inertia_kgm2, jt = d.target_inertia_kgm2(), l = d.delay_fraction;
+  const auto n = static_cast<std::size_t>(d.delay_cycles) + 2;
+  Poly den(n + 1, 0.0);
+  den[0] = jt;
+  den[n - 1] -= (jt - js) * (1.0 - l);
+  den[n] -= (jt - js) * l;
+  return {Poly{js}, den};
+}
+
+// F and K of the strategies' table, from reference_d.
+std::pair<TransferFunction, TransferFunction> reference_filters(StrategyKind kind,
+                                                                const CompensationDesign& d) {
+  const TransferFunction one(1.0), dz = reference_d(d);
+  const TransferFunction gain(d.target_inertia_kgm2() - d.shaft_inertia_kgm2);
+  switch (kind) {
+    case StrategyKind::kNone:
+      return {one, TransferFunction(0.0)};
+    case StrategyKind::kConventional:
+      return {one, gain};
+    case StrategyKind::kCorrector:
+      return {one, dsp::series(gain, dz)};
+    case StrategyKind::kSuppressor:
+      return {dz, dsp::series(gain, dz)};
+  }
+  return {one, one};
+}
+
+TransferFunction tf_of(const std::array<double, StrategyFilters::kCapacity>& num,
+                       std::size_t num_len,
+                       const std::array<double, StrategyFilters::kCapacity>& den,
+                       std::size_t den_len) {
+  return {Poly(num.begin(), num.begin() + static_cast<std::ptrdiff_t>(num_len)),
+          Poly(den.begin(), den.begin() + static_cast<std::ptrdiff_t>(den_len))};
+}
+
+// design_filters against the table, with D from the closed form (not from the library's
+// deviation_filter), and against deviation_filter, over a grid of k0, lambda0, M, J_s.
+TEST(DesignFilters, MatchTheTableOverAGrid) {
+  for (int k0 : {0, 1, 3, 4, 8, 20, 62}) {
+    for (double l : {0.0, 0.2, 0.5, 0.7, 0.999}) {
+      for (double m : {1.0, 1.1, 2.5, 10.0, 100.0}) {
+        for (double js : {0.72, 3.0}) {
+          CompensationDesign d;
+          d.delay_cycles = k0;
+          d.delay_fraction = l;
+          d.multiple = m;
+          d.shaft_inertia_kgm2 = js;
+          SCOPED_TRACE("k0 " + std::to_string(k0) + " lambda " + std::to_string(l) + " M " +
+                       std::to_string(m) + " J_s " + std::to_string(js));
+          ASSERT_LT(dsp::relative_mismatch(deviation_filter(d), reference_d(d)), 1e-14);
+          for (StrategyKind kind : kAllStrategies) {
+            StrategyFilters c;
+            ASSERT_TRUE(design_filters(kind, d, c)) << to_string(kind);
+            const auto [f, k] = reference_filters(kind, d);
+            const TransferFunction fc = tf_of(c.f_num, c.f_num_len, c.f_den, c.f_den_len);
+            const TransferFunction kc = tf_of(c.k_num, c.k_num_len, c.k_den, c.k_den_len);
+            // (K = 0 for none, and for every strategy at M = 1: both zero compare as 0.)
+            EXPECT_LT(dsp::relative_mismatch(fc, f), 1e-14) << to_string(kind);
+            EXPECT_LT(dsp::relative_mismatch(kc, k), 1e-14) << to_string(kind);
+            // F(1) = 1 and K(1) = J_t - J_s for every strategy but none.
+            EXPECT_NEAR(fc.dc_gain(), 1.0, 1e-9 * m) << to_string(kind);
+            if (kind != StrategyKind::kNone) {
+              EXPECT_NEAR(kc.dc_gain(), (m - 1.0) * js, 1e-9 * m * js) << to_string(kind);
+            }
+            // The filters a Strategy runs are these.
+            const Strategy s(kind, d);
+            EXPECT_LT(dsp::relative_mismatch(s.feedforward(), fc), 1e-15) << to_string(kind);
+            EXPECT_LT(dsp::relative_mismatch(s.feedback(), kc), 1e-15) << to_string(kind);
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(DesignFilters, RefuseWhatCheckRefuses) {
+  CompensationDesign ok;
+  ok.multiple = 10.0;
+  StrategyFilters c;
+  ASSERT_TRUE(design_filters(StrategyKind::kSuppressor, ok, c));
+  const StrategyFilters before = c;
+  auto refused = [&](CompensationDesign d) {
+    StrategyFilters out = before;
+    const bool r = design_filters(StrategyKind::kSuppressor, d, out);
+    return !r && !model::check(d);
+  };
+  CompensationDesign d = ok;
+  d.multiple = 0.99;
+  EXPECT_TRUE(refused(d));
+  d = ok;
+  d.delay_fraction = 1.0;
+  EXPECT_TRUE(refused(d));
+  d = ok;
+  d.delay_cycles = model::kMaxDelayCycles + 1;
+  EXPECT_TRUE(refused(d));
+  d = ok;
+  d.shaft_inertia_kgm2 = 0.0;
+  EXPECT_TRUE(refused(d));
+  d = ok;
+  d.period_s = std::nan("");
+  EXPECT_TRUE(refused(d));
+}
+
+struct RedesignCase {
+  StrategyKind kind;
+  CompensationDesign d1, d2;
+};
+
+std::vector<RedesignCase> redesign_cases() {
+  CompensationDesign a;  // Table 1: (4, 0.5), J_s 0.72, M 10
+  a.multiple = 10.0;
+  CompensationDesign b = a;  // the plant identified: (3, 0.7), J_s 0.8, J_t kept
+  b.delay_cycles = 3;
+  b.delay_fraction = 0.7;
+  b.shaft_inertia_kgm2 = 0.8;
+  b.multiple = 7.2 / 0.8;
+  CompensationDesign c = a;  // a longer delay: a higher order
+  c.delay_cycles = 9;
+  c.delay_fraction = 0.05;
+  c.multiple = 3.0;
+  std::vector<RedesignCase> v;
+  for (StrategyKind k : kAllStrategies) {
+    v.push_back({k, a, b});
+    v.push_back({k, a, c});
+    v.push_back({k, c, b});
+  }
+  return v;
+}
+
+// After redesign(d2, Delta T) the strategy runs d2's filters: the same F, K and closed loop as a
+// fresh Strategy(kind, d2), primed in d2's steady state under Delta T, with the speed history it
+// had (the next step measures the shaft's true acceleration).
+TEST(StrategyRedesign, RunsTheNewDesignFromItsSteadyState) {
+  for (const RedesignCase& rc : redesign_cases()) {
+    SCOPED_TRACE(std::string(to_string(rc.kind)) + " k0 " + std::to_string(rc.d1.delay_cycles) +
+                 " -> " + std::to_string(rc.d2.delay_cycles));
+    const double dt = 12.0, w0 = 90.0;
+    Strategy s(rc.kind, rc.d1);
+    // Some history under d1: a shaft on a sine.
+    s.reset(dt, w0);
+    double w = w0;
+    for (int k = 0; k < 300; ++k) {
+      w += 0.01 * std::sin(0.05 * k);
+      s.step(dt + std::sin(0.1 * k), w);
+    }
+    const double w_prev = w;
+    ASSERT_TRUE(s.redesign(rc.d2, dt));
+    const Strategy fresh(rc.kind, rc.d2);
+    EXPECT_EQ(s.design(), rc.d2);
+    EXPECT_EQ(s.kind(), rc.kind);
+    EXPECT_LT(dsp::relative_mismatch(s.feedforward(), fresh.feedforward()), 1e-15);
+    EXPECT_LT(dsp::relative_mismatch(s.feedback(), fresh.feedback()), 1e-15);
+    EXPECT_LT(dsp::relative_mismatch(s.closed_loop(), fresh.closed_loop()), 1e-15);
+    // The steady state under d2 (closed forms: Delta T/J_t', Delta T/M'; none Delta T/J_s').
+    const Strategy::SteadyState ss = s.steady_state(dt);
+    const bool none = rc.kind == StrategyKind::kNone;
+    const double a2 = dt / (none ? rc.d2.shaft_inertia_kgm2 : rc.d2.target_inertia_kgm2());
+    EXPECT_NEAR(ss.accel_radps2, a2, 1e-12 * a2);
+    EXPECT_NEAR(ss.command_nm, none ? dt : dt / rc.d2.multiple, 1e-12 * dt);
+    // A copy steps on a different speed: its acceleration is measured from the kept history.
+    Strategy other = s;
+    other.step(dt, w_prev + 0.123);
+    EXPECT_NEAR(other.acceleration(), 0.123 / rc.d2.period_s, 1e-9);
+    // At the steady state's speed the command is d2's steady-state command, and stays.
+    for (int k = 1; k <= 200; ++k) {
+      const double u = s.step(dt, w_prev + k * rc.d2.period_s * a2);
+      ASSERT_NEAR(s.acceleration(), a2, 1e-9) << "k " << k;
+      ASSERT_NEAR(u, ss.command_nm, 1e-9 * (1.0 + std::abs(ss.command_nm))) << "k " << k;
+    }
+  }
+}
+
+// The same trajectory as a fresh Strategy(kind, d2) reset in that steady state, cycle for cycle,
+// under any input after the switch (the filters' states are the primed ones).
+TEST(StrategyRedesign, ThenBehavesAsAFreshStrategyResetThere) {
+  for (const RedesignCase& rc : redesign_cases()) {
+    SCOPED_TRACE(std::string(to_string(rc.kind)));
+    const double dt = 7.0;
+    Strategy s(rc.kind, rc.d1);
+    s.reset(-3.0, 20.0);
+    for (int k = 0; k < 50; ++k) s.step(-3.0 + 0.2 * k, 20.0 + 0.01 * k * k);
+    // The redesigned one keeps its last speed; the fresh one is reset so that its last speed is
+    // the same.
+    const double w_last = 20.0 + 0.01 * 49 * 49;
+    ASSERT_TRUE(s.redesign(rc.d2, dt));
+    Strategy fresh(rc.kind, rc.d2);
+    const double a2 = fresh.steady_state(dt).accel_radps2;
+    fresh.reset(dt, w_last + a2 * rc.d2.period_s);  // its last speed: w_last
+    double w = w_last;
+    for (int k = 0; k < 400; ++k) {
+      w += rc.d2.period_s * (a2 + 0.5 * std::sin(0.07 * k));
+      const double x = dt + 3.0 * std::sin(0.11 * k);
+      const double u1 = s.step(x, w), u2 = fresh.step(x, w);
+      ASSERT_NEAR(u1, u2, 1e-9 * (1.0 + std::abs(u2))) << "k " << k;
+    }
+  }
+}
+
+TEST(StrategyRedesign, RefusedLeavesEverythingUnchanged) {
+  CompensationDesign d;
+  d.multiple = 10.0;
+  auto same_after = [](Strategy s, const Strategy& untouched) {
+    Strategy u = untouched;
+    EXPECT_EQ(s.design(), u.design());
+    EXPECT_LT(dsp::relative_mismatch(s.feedforward(), u.feedforward()), 1e-15);
+    EXPECT_LT(dsp::relative_mismatch(s.closed_loop(), u.closed_loop()), 1e-15);
+    for (int k = 0; k < 100; ++k) {
+      const double x = 5.0 + std::sin(0.3 * k), w = 10.0 + 0.02 * k;
+      ASSERT_EQ(s.step(x, w), u.step(x, w)) << "k " << k;
+    }
+  };
+  for (StrategyKind kind : kAllStrategies) {
+    SCOPED_TRACE(std::string(to_string(kind)));
+    Strategy s(kind, d);
+    s.reset(4.0, 10.0);
+    for (int k = 0; k < 30; ++k) s.step(4.0 + 0.1 * k, 10.0 + 0.003 * k);
+    const Strategy before = s;
+    CompensationDesign bad = d;
+    bad.multiple = 0.5;  // M < 1
+    EXPECT_FALSE(s.redesign(bad, 4.0));
+    same_after(s, before);
+    bad = d;
+    bad.delay_fraction = 1.0;
+    EXPECT_FALSE(s.redesign(bad, 4.0));
+    same_after(s, before);
+    bad = d;
+    bad.delay_cycles = -1;
+    EXPECT_FALSE(s.redesign(bad, 4.0));
+    same_after(s, before);
+    CompensationDesign other_period = d;
+    other_period.period_s = 0.02;
+    EXPECT_FALSE(s.redesign(other_period, 4.0));
+    same_after(s, before);
+  }
+  // Built from explicit F and K: never redesigned, even to its own design.
+  const TransferFunction dz = deviation_filter(d);
+  Strategy explicit_fk(
+      StrategyKind::kSuppressor, d, dz,
+      dsp::series(TransferFunction(d.target_inertia_kgm2() - d.shaft_inertia_kgm2), dz));
+  explicit_fk.reset(4.0, 10.0);
+  const Strategy before = explicit_fk;
+  CompensationDesign d2 = d;
+  d2.delay_cycles = 3;
+  EXPECT_FALSE(explicit_fk.redesign(d2, 4.0));
+  EXPECT_FALSE(explicit_fk.redesign(d, 4.0));
+  same_after(explicit_fk, before);
+}
+
+TEST(StrategyRedesign, DoesNotAllocate) {
+  CompensationDesign a;
+  a.multiple = 10.0;
+  CompensationDesign b = a;
+  b.delay_cycles = 3;
+  b.delay_fraction = 0.7;
+  b.shaft_inertia_kgm2 = 0.8;
+  b.multiple = 9.0;
+  CompensationDesign big = a;
+  big.delay_cycles = model::kMaxDelayCycles;
+  std::vector<Strategy> all;
+  for (StrategyKind k : kAllStrategies) all.emplace_back(k, a);
+  CompensationDesign bad = a;
+  bad.multiple = 0.1;
+  int applied = 0;
+  double sink = 0.0;
+  test::AllocationGuard guard;
+  for (auto& s : all) {
+    s.reset(1.0, 0.0);
+    for (int k = 0; k < 100; ++k) {
+      const CompensationDesign& next = k % 3 == 0 ? b : (k % 3 == 1 ? big : a);
+      applied += s.redesign(next, 1.0 + 0.01 * k) ? 1 : 0;
+      applied += s.redesign(bad, 1.0) ? 1 : 0;
+      sink += s.step(1.0, 0.001 * k);
+    }
+  }
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_EQ(applied, 400);
   EXPECT_TRUE(std::isfinite(sink));
 }
 

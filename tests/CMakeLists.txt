@@ -36,6 +36,7 @@ add_executable(wtsim_unit_tests
   unit/identify_test.cpp
   unit/recursive_identify_test.cpp
   unit/excitation_test.cpp
+  unit/self_tuning_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt

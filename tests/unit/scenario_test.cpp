@@ -203,6 +203,168 @@ TEST(Scenario, PlantDelayChange) {
                                      "expected a number in [0, 10)"));
 }
 
+// compensation.design and its tuning block, and the identification block: read into the
+// controller's configuration.
+TEST(Scenario, SelfTuningKeysAreRead) {
+  const Scenario plain = load_scenario(kTable1);
+  EXPECT_EQ(plain.controller.tuning.mode, control::DesignMode::kConfigured);
+  EXPECT_FALSE(plain.controller.excitation.enabled());
+
+  const Scenario s = load_scenario(kTable1, {"compensation.design=tracking",
+                                             "compensation.tuning.k0_min=2",
+                                             "compensation.tuning.k0_max=9",
+                                             "compensation.tuning.forgetting=0.995",
+                                             "compensation.tuning.estimate_friction=true",
+                                             "compensation.tuning.min_rows=300",
+                                             "compensation.tuning.max_lambda_half_width=0.04",
+                                             "compensation.tuning.max_inertia_rel_half_width=0.03",
+                                             "compensation.tuning.delay_tolerance_cycles=0.1",
+                                             "compensation.tuning.inertia_tolerance=0.05",
+                                             "compensation.tuning.min_interval_s=7.5",
+                                             "compensation.tuning.switch_ramp_s=2",
+                                             "identification.excitation=multisine",
+                                             "identification.amplitude_nm=3",
+                                             "identification.start_s=5",
+                                             "identification.duration_s=20",
+                                             "identification.prbs_order=9",
+                                             "identification.prbs_hold_cycles=3",
+                                             "identification.components=12",
+                                             "identification.min_frequency_hz=0.2",
+                                             "identification.max_frequency_hz=4",
+                                             "identification.seed=42"});
+  const control::SelfTuningConfig& t = s.controller.tuning;
+  EXPECT_EQ(t.mode, control::DesignMode::kTracking);
+  EXPECT_EQ(t.k0_min, 2);
+  EXPECT_EQ(t.k0_max, 9);
+  EXPECT_EQ(t.forgetting, 0.995);
+  EXPECT_TRUE(t.estimate_friction);
+  EXPECT_EQ(t.min_rows, 300u);
+  EXPECT_EQ(t.max_lambda_half_width, 0.04);
+  EXPECT_EQ(t.max_inertia_rel_half_width, 0.03);
+  EXPECT_EQ(t.delay_tolerance_cycles, 0.1);
+  EXPECT_EQ(t.inertia_tolerance, 0.05);
+  EXPECT_EQ(t.min_interval_s, 7.5);
+  EXPECT_EQ(t.switch_ramp_s, 2.0);
+  const control::ExcitationConfig& x = s.controller.excitation;
+  EXPECT_EQ(x.kind, control::ExcitationConfig::Kind::kMultisine);
+  EXPECT_EQ(x.amplitude_nm, 3.0);
+  EXPECT_EQ(x.start_s, 5.0);
+  EXPECT_EQ(x.duration_s, 20.0);
+  EXPECT_EQ(x.prbs_order, 9);
+  EXPECT_EQ(x.prbs_hold_cycles, 3);
+  EXPECT_EQ(x.components, 12);
+  EXPECT_EQ(x.min_frequency_hz, 0.2);
+  EXPECT_EQ(x.max_frequency_hz, 4.0);
+  EXPECT_EQ(x.seed, 42u);
+  EXPECT_TRUE(x.enabled());
+
+  // identified with a PRBS block, as one mapping; the defaults of the keys not given.
+  const Scenario i = load_scenario(
+      kTable1, {"compensation.design=identified",
+                "identification={excitation: prbs, amplitude_nm: 2, duration_s: 10}"});
+  EXPECT_EQ(i.controller.tuning.mode, control::DesignMode::kIdentified);
+  EXPECT_EQ(i.controller.excitation.kind, control::ExcitationConfig::Kind::kPrbs);
+  EXPECT_EQ(i.controller.excitation.start_s, 0.0);
+  EXPECT_EQ(i.controller.excitation.end_s(), 10.0);
+  const control::SelfTuningConfig defaults;
+  EXPECT_EQ(i.controller.tuning.k0_min, defaults.k0_min);
+  EXPECT_EQ(i.controller.tuning.k0_max, defaults.k0_max);
+  EXPECT_EQ(i.controller.tuning.switch_ramp_s, defaults.switch_ramp_s);
+  const control::ExcitationConfig xd;
+  EXPECT_EQ(i.controller.excitation.prbs_order, xd.prbs_order);
+  EXPECT_EQ(i.controller.excitation.max_frequency_hz, xd.max_frequency_hz);
+  // The edges: a window to the end of the run, the Nyquist frequency, a band of one frequency,
+  // the eight candidates k0_min .. k0_min + 7.
+  EXPECT_NO_THROW(load_scenario(
+      kTable1, {"identification.excitation=multisine", "identification.amplitude_nm=1",
+                "identification.start_s=100", "identification.duration_s=200",
+                "identification.max_frequency_hz=12.5"}));
+  EXPECT_NO_THROW(load_scenario(
+      kTable1, {"identification.excitation=multisine", "identification.amplitude_nm=1",
+                "identification.duration_s=20", "identification.max_frequency_hz=0.1"}));
+  EXPECT_NO_THROW(
+      load_scenario(kTable1, {"compensation.tuning.k0_min=3", "compensation.tuning.k0_max=10"}));
+  EXPECT_NO_THROW(
+      load_scenario(kTable1, {"identification.excitation=prbs", "identification.amplitude_nm=2",
+                              "identification.start_s=0", "identification.duration_s=10",
+                              "compensation.tuning.max_lambda_half_width=1",
+                              "compensation.tuning.max_inertia_rel_half_width=1"}));
+}
+
+TEST(Scenario, SelfTuningRefusalsNameTheKey) {
+  const std::vector<std::string> prbs = {"identification.excitation=prbs",
+                                         "identification.amplitude_nm=2",
+                                         "identification.duration_s=10"};
+  auto with = [&](std::vector<std::string> extra) {
+    extra.insert(extra.begin(), prbs.begin(), prbs.end());
+    return error_of(kTable1, extra);
+  };
+  EXPECT_EQ(with({}), "(no error)");
+  EXPECT_THAT(error_of(kTable1, {"compensation.design=identified"}),
+              HasSubstr("key 'identification': found nothing, expected an identification block"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.design=identified"}),
+              HasSubstr("compensation.design identified"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.design=automatic"}),
+              HasSubstr("key 'compensation.design': found 'automatic', expected one of "
+                        "configured, identified, tracking"));
+  // The window beyond the run (300 s).
+  EXPECT_THAT(with({"identification.duration_s=301"}),
+              HasSubstr("key 'identification.duration_s': found '301'"));
+  EXPECT_THAT(with({"identification.start_s=295"}),
+              HasSubstr("key 'identification.duration_s': found '10'"));
+  EXPECT_THAT(with({"identification.start_s=300"}),
+              HasSubstr("key 'identification.start_s': found '300'"));
+  EXPECT_THAT(with({"identification.duration_s=0"}),
+              HasSubstr("key 'identification.duration_s': found '0'"));
+  EXPECT_THAT(with({"identification.amplitude_nm=0"}),
+              HasSubstr("key 'identification.amplitude_nm': found '0'"));
+  EXPECT_THAT(with({"identification.amplitude_nm=-1"}),
+              HasSubstr("key 'identification.amplitude_nm': found '-1'"));
+  // Nyquist at 40 ms: 12.5 Hz.
+  EXPECT_THAT(with({"identification.max_frequency_hz=12.6"}),
+              HasSubstr("key 'identification.max_frequency_hz': found '12.6', expected a number "
+                        "in (0, 12.5]"));
+  EXPECT_THAT(with({"identification.max_frequency_hz=0"}),
+              HasSubstr("key 'identification.max_frequency_hz': found '0'"));
+  EXPECT_THAT(with({"identification.min_frequency_hz=6"}),
+              HasSubstr("key 'identification.min_frequency_hz': found '6'"));
+  EXPECT_THAT(with({"identification.min_frequency_hz=0"}),
+              HasSubstr("key 'identification.min_frequency_hz': found '0'"));
+  EXPECT_THAT(with({"identification.prbs_order=25"}),
+              HasSubstr("key 'identification.prbs_order': found '25'"));
+  EXPECT_THAT(with({"identification.prbs_hold_cycles=0"}),
+              HasSubstr("key 'identification.prbs_hold_cycles': found '0'"));
+  EXPECT_THAT(with({"identification.components=33"}),
+              HasSubstr("key 'identification.components': found '33'"));
+  EXPECT_THAT(with({"identification.excitation=chirp"}),
+              HasSubstr("key 'identification.excitation': found 'chirp', expected one of prbs, "
+                        "multisine"));
+  EXPECT_THAT(with({"identification.order=3"}), HasSubstr("unknown key 'identification.order'"));
+  EXPECT_THAT(error_of(kTable1, {"identification.amplitude_nm=2", "identification.duration_s=10"}),
+              HasSubstr("key 'identification.excitation': found nothing"));
+  // The tuning block.
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.k0_min=4", "compensation.tuning.k0_max=3"}),
+              HasSubstr("key 'compensation.tuning.k0_max': found '3', expected an integer in "
+                        "[4, 11]"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.k0_max=9"}),
+              HasSubstr("key 'compensation.tuning.k0_max': found '9', expected an integer in "
+                        "[1, 8]"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.forgetting=0.8"}),
+              HasSubstr("key 'compensation.tuning.forgetting': found '0.8'"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.max_lambda_half_width=0"}),
+              HasSubstr("key 'compensation.tuning.max_lambda_half_width': found '0'"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.max_inertia_rel_half_width=0"}),
+              HasSubstr("key 'compensation.tuning.max_inertia_rel_half_width': found '0'"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.min_interval_s=-1"}),
+              HasSubstr("key 'compensation.tuning.min_interval_s': found '-1'"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.switch_ramp_s=601"}),
+              HasSubstr("key 'compensation.tuning.switch_ramp_s': found '601'"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.min_rows=10"}),
+              HasSubstr("key 'compensation.tuning.min_rows': found '10'"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.tuning.k0=3"}),
+              HasSubstr("unknown key 'compensation.tuning.k0'"));
+}
+
 // The CANopen bus: the drive files the scenario names, their node ids overridable, the generator
 // modes, and what cannot be a CANopen bench refused with the key.
 TEST(Scenario, CanopenBusFromTheDriveFiles) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <string>
 
 #include "../support/alloc_counter.hpp"
 #include "wtsim/bench/controller_node.hpp"
@@ -102,6 +103,43 @@ TEST(ControllerCycle, AllocatesNothing) {
   EXPECT_EQ(p.node.stats().feedback_missing, 0u);
   EXPECT_EQ(p.node.stats().cycles, 1500u);
   EXPECT_GT(rec.speed_radps, 10.0);
+}
+
+// The same with the self-tuning at work: the identification's PRBS, the estimator every cycle
+// and at least one redesign (Strategy::redesign, the bumpless transfer) inside the counted
+// cycles, on the Table 1 mismatched plant (3, 0.7, 0.80) against the design (4, 0.5, 0.72).
+TEST(ControllerCycle, AllocatesNothingWhileSelfTuning) {
+  for (const char* mode : {"tracking", "identified"}) {
+    SCOPED_TRACE(mode);
+    Pair p(config::load_scenario(
+        kTable1, {"duration_s=60", std::string("compensation.design=") + mode,
+                  "identification.excitation=prbs", "identification.amplitude_nm=2",
+                  "identification.start_s=2", "identification.duration_s=20",
+                  "plant.inertia_kgm2=0.8", "plant.delay.k0=3", "plant.delay.lambda=0.7"}));
+    ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
+    control::ControlRecord rec;
+    p.cycle_k(0, rec);  // warm
+    std::size_t redesigned = 0, excited = 0;
+    test::AllocationGuard guard;
+    for (std::size_t k = 1; k < 1500; ++k) {
+      p.cycle_k(k, rec);
+      redesigned += (rec.flags & control::kRecordRedesigned) != 0 ? 1 : 0;
+      excited += (rec.flags & control::kRecordExcited) != 0 ? 1 : 0;
+    }
+    EXPECT_EQ(guard.count(), 0u);
+    const control::SelfTuningStats& st = p.core.tuning().stats();
+    EXPECT_GE(st.redesigns, 1u);
+    EXPECT_EQ(redesigned, st.redesigns);
+    EXPECT_GT(st.log[0].time_s, 0.0);
+    EXPECT_EQ(excited, 500u);
+    EXPECT_EQ(p.core.strategy().design().delay_cycles, 3);
+    if (std::string(mode) == "identified") {
+      EXPECT_TRUE(st.identification_applied);
+      EXPECT_EQ(st.redesigns, 1u);
+    }
+    EXPECT_FALSE(p.core.faulted());
+    EXPECT_GT(rec.speed_radps, 10.0);
+  }
 }
 
 TEST(ControllerCycle, ReproducesTheOfflineBenchExactly) {

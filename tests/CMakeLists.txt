@@ -59,6 +59,7 @@ add_executable(wtsim_integration_tests
   integration/canopen_session_test.cpp
   integration/identify_cli_test.cpp
   integration/recursive_identify_bench_test.cpp
+  integration/self_tuning_acceptance_test.cpp
 )
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_ident wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)

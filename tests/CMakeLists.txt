@@ -35,6 +35,8 @@ add_executable(wtsim_unit_tests
   unit/drive_file_test.cpp
   unit/identify_test.cpp
   unit/recursive_identify_test.cpp
+  unit/excitation_test.cpp
+  unit/self_tuning_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
@@ -57,6 +59,7 @@ add_executable(wtsim_integration_tests
   integration/canopen_session_test.cpp
   integration/identify_cli_test.cpp
   integration/recursive_identify_bench_test.cpp
+  integration/self_tuning_acceptance_test.cpp
 )
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_ident wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)

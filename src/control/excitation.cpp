@@ -102,7 +102,9 @@ Excitation::Excitation(const ExcitationConfig& c, double period_s)
 
 void Excitation::reset() noexcept {
   // A non-zero start state from the seed, within the register's n bits.
-  const std::uint32_t mask = c_.prbs_order >= 32 ? ~0u : ((1u << c_.prbs_order) - 1u);
+  // (prbs_order is checked, 2..24, only for a PRBS: the others use the whole word.)
+  const bool prbs = c_.kind == ExcitationConfig::Kind::kPrbs;
+  const std::uint32_t mask = prbs ? (1u << c_.prbs_order) - 1u : ~0u;
   state_ = (c_.seed * 2654435761u) & mask;
   if (state_ == 0) state_ = 1;
   held_ = 0;

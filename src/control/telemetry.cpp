@@ -1,6 +1,7 @@
 #include "wtsim/control/telemetry.hpp"
 
 #include <cstdio>
+#include <cstdlib>
 #include <string_view>
 
 namespace wtsim::control {
@@ -17,6 +18,68 @@ int format_control_record(const control::ControlRecord& r, char* buf, std::size_
                        r.generator_torque_nm, r.delta_torque_nm, r.command_nm, r.drive_torque_nm,
                        r.applied_torque_nm, static_cast<unsigned>(r.flags),
                        static_cast<int>(fault.size()), fault.data());
+}
+
+std::optional<ControlRecord> parse_control_record(std::string_view line, std::string* error) {
+  static constexpr const char* kNames[] = {"time_s",          "wind_mps",
+                                           "speed_radps",     "accel_radps2",
+                                           "aero_torque_nm",  "generator_torque_nm",
+                                           "delta_torque_nm", "command_nm",
+                                           "drive_torque_nm", "applied_torque_nm",
+                                           "flags",           "fault"};
+  std::string_view cols[12];
+  std::size_t n = 0, from = 0;
+  while (n < 12) {
+    const std::size_t comma = line.find(',', from);
+    cols[n++] =
+        line.substr(from, comma == std::string_view::npos ? std::string_view::npos : comma - from);
+    if (comma == std::string_view::npos) break;
+    from = comma + 1;
+  }
+  auto fail = [error](const std::string& what) {
+    if (error != nullptr) *error = what;
+    return std::nullopt;
+  };
+  if (n < 12)
+    return fail("12 columns (" + std::string(control_record_csv_header()) + "), found " +
+                std::to_string(n));
+  double v[10];
+  for (std::size_t i = 0; i < 10; ++i) {
+    const std::string s(cols[i]);
+    char* end = nullptr;
+    v[i] = std::strtod(s.c_str(), &end);
+    if (s.empty() || end != s.c_str() + s.size()) {
+      return fail(std::string("column ") + kNames[i] + ": a number, found '" + s + "'");
+    }
+  }
+  const std::string flags(cols[10]);
+  char* end = nullptr;
+  const unsigned long f = std::strtoul(flags.c_str(), &end, 10);
+  if (flags.empty() || end != flags.c_str() + flags.size() || f > 0xFF) {
+    return fail("column flags: an integer 0..255, found '" + flags + "'");
+  }
+  const std::string fault(cols[11]);
+  std::optional<FaultCause> cause;
+  if (fault == "none") {
+    cause = FaultCause::kNone;
+  } else {
+    cause = parse_fault_cause(fault);
+  }
+  if (!cause) return fail("column fault: a fault cause or none, found '" + fault + "'");
+  ControlRecord r;
+  r.time_s = v[0];
+  r.wind_mps = v[1];
+  r.speed_radps = v[2];
+  r.accel_radps2 = v[3];
+  r.aero_torque_nm = v[4];
+  r.generator_torque_nm = v[5];
+  r.delta_torque_nm = v[6];
+  r.command_nm = v[7];
+  r.drive_torque_nm = v[8];
+  r.applied_torque_nm = v[9];
+  r.flags = static_cast<std::uint8_t>(f);
+  r.fault = *cause;
+  return r;
 }
 
 ident::CycleSample cycle_sample(const ControlRecord& r) noexcept {

@@ -216,6 +216,109 @@ class CanopenBus {
 
 }  // namespace
 
+References::References(const BenchConfig& s, const OperatingPoint& op,
+                       const model::Turbine* turbine, const model::Wind* wind)
+    : period_(s.controller.design.period_s),
+      delay_(emulator::delay_schedule(s.emulator)),
+      prev_raw_(op.speed_radps),
+      prev_aligned_(op.speed_radps) {
+  const double jt = s.controller.design.target_inertia_kgm2();
+  const double w0 = op.speed_radps;
+  if (s.controller.input == control::ControllerConfig::Input::kWind) {
+    if (turbine == nullptr || wind == nullptr) {
+      throw std::invalid_argument("the wind input's references need the turbine and the wind");
+    }
+    raw_.emplace(*turbine, *wind, jt, 0.0, s.reference_step_s, w0);
+    aligned_.emplace(*turbine, *wind, jt, delay_, s.reference_step_s, w0);
+  } else {
+    // Delta T held before t = 0 at its value then: the turbine's steady state, as the bench's.
+    lin_raw_.emplace(jt, 0.0, period_, w0, op.delta_torque_nm);
+    lin_aligned_.emplace(jt, 0.0, period_, w0, op.delta_torque_nm);
+  }
+}
+
+void References::reserve(Telemetry& tel, std::size_t cycles) const {
+  tel.records.reserve(cycles);
+  for (auto* v : {&tel.ref_speed, &tel.ref_accel, &tel.ref_aligned_speed, &tel.ref_aligned_accel}) {
+    v->reserve(cycles);
+  }
+}
+
+void References::add(const control::ControlRecord& rec, Telemetry& tel) {
+  const double t = rec.time_s;
+  double w_raw = 0.0, w_aligned = 0.0;
+  if (raw_) {
+    raw_->advance_to(t);
+    aligned_->advance_to(t);
+    w_raw = raw_->speed();
+    w_aligned = aligned_->speed();
+  } else {
+    lin_raw_->advance_to(t);
+    lin_aligned_->advance_to(t);
+    w_raw = lin_raw_->speed();
+    w_aligned = lin_aligned_->speed();
+    lin_raw_->schedule(t, rec.delta_torque_nm);
+    // With the delay of this cycle; a newer command supersedes, as on the bench.
+    const double at = t + delay_.for_cycle(t);
+    lin_aligned_->drop_after(at);
+    lin_aligned_->schedule(at, rec.delta_torque_nm);
+  }
+  const bool first = tel.ref_speed.empty();
+  tel.ref_speed.push_back(w_raw);
+  tel.ref_aligned_speed.push_back(w_aligned);
+  tel.ref_accel.push_back(first ? 0.0 : (w_raw - prev_raw_) / period_);
+  tel.ref_aligned_accel.push_back(first ? 0.0 : (w_aligned - prev_aligned_) / period_);
+  prev_raw_ = w_raw;
+  prev_aligned_ = w_aligned;
+}
+
+Metrics deviation_metrics(const BenchConfig& s, const Telemetry& tel, Metrics base) {
+  std::vector<double> speed, accel;
+  speed.reserve(tel.records.size());
+  accel.reserve(tel.records.size());
+  for (const auto& rec : tel.records) {
+    speed.push_back(rec.speed_radps);
+    accel.push_back(rec.accel_radps2);
+  }
+  const MetricInputs in{s.controller.design.period_s,
+                        metrics_settle_samples(s),
+                        s.hf_cutoff_hz,
+                        &speed,
+                        &accel,
+                        &tel.ref_speed,
+                        &tel.ref_accel,
+                        &tel.ref_aligned_speed,
+                        &tel.ref_aligned_accel};
+  return compute_metrics(in, std::move(base));
+}
+
+RunResult recorded_run(const BenchConfig& s, std::vector<control::ControlRecord> records) {
+  std::optional<model::Turbine> turbine;
+  std::optional<model::Wind> wind;
+  if (s.controller.input == control::ControllerConfig::Input::kWind) {
+    turbine.emplace(s.turbine);
+    wind.emplace(model::Wind::build(s.wind, s.duration_s));
+  }
+  RunResult r;
+  const OperatingPoint op = initial_operating_point(s);
+  r.initial_speed_radps = op.speed_radps;
+  References refs(s, op, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr);
+  refs.reserve(r.telemetry, records.size());
+  for (const control::ControlRecord& rec : records) refs.add(rec, r.telemetry);
+  r.telemetry.records = std::move(records);
+  Metrics& m = r.metrics;
+  for (const control::ControlRecord& rec : r.telemetry.records) {
+    if ((rec.flags & control::kRecordFeedbackHeld) != 0) ++m.feedback_held;
+    if ((rec.flags & control::kRecordLimited) != 0) ++m.limited_cycles;
+    if (rec.fault != control::FaultCause::kNone && m.fault == control::FaultCause::kNone) {
+      m.fault = rec.fault;
+      m.fault_at_s = rec.time_s;
+    }
+  }
+  m = deviation_metrics(s, r.telemetry, std::move(m));
+  return r;
+}
+
 RunResult run_offline(const BenchConfig& s) {
   const control::ControllerConfig& cc = s.controller;
   const model::CompensationDesign& d = cc.design;
@@ -248,27 +351,10 @@ RunResult run_offline(const BenchConfig& s) {
     ideal.emplace(controller, emu, s.can.generator_mode, turbine ? &*turbine : nullptr);
   }
 
-  // References: the real turbine, raw and delayed by the plant's actual delay (the design's
-  // unless the plant key says otherwise; with plant.delay_change, the delay in effect).
-  const double jt = d.target_inertia_kgm2();
-  const model::DelaySchedule delay = emulator::delay_schedule(s.emulator);
-  std::optional<model::ReferenceTurbine> ref_raw, ref_aligned;
-  std::optional<model::ContinuousPlant> lin_raw, lin_aligned;
-  if (wind_input) {
-    ref_raw.emplace(*turbine, *wind, jt, 0.0, s.reference_step_s, w0);
-    ref_aligned.emplace(*turbine, *wind, jt, delay, s.reference_step_s, w0);
-  } else {
-    // Delta T held before t = 0 at its value then: the turbine's steady state, as the bench's.
-    lin_raw.emplace(jt, 0.0, period, w0, op.delta_torque_nm);
-    lin_aligned.emplace(jt, 0.0, period, w0, op.delta_torque_nm);
-  }
+  References refs(s, op, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr);
 
   Telemetry& tel = r.telemetry;
-  tel.records.reserve(cycles);
-  for (auto* v : {&tel.ref_speed, &tel.ref_accel, &tel.ref_aligned_speed, &tel.ref_aligned_accel}) {
-    v->reserve(cycles);
-  }
-  double prev_raw = w0, prev_aligned = w0;
+  refs.reserve(tel, cycles);
   for (std::size_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     // One cycle of the conversation, in virtual time: nothing waits, every frame is there.
@@ -279,30 +365,7 @@ RunResult run_offline(const BenchConfig& s) {
       ideal->cycle(t, rec);
     }
 
-    // References at t_k.
-    double w_raw = 0.0, w_aligned = 0.0;
-    if (wind_input) {
-      ref_raw->advance_to(t);
-      ref_aligned->advance_to(t);
-      w_raw = ref_raw->speed();
-      w_aligned = ref_aligned->speed();
-    } else {
-      lin_raw->advance_to(t);
-      lin_aligned->advance_to(t);
-      w_raw = lin_raw->speed();
-      w_aligned = lin_aligned->speed();
-      lin_raw->schedule(t, rec.delta_torque_nm);
-      // With the delay of this cycle; a newer command supersedes, as on the bench.
-      const double at = t + delay.for_cycle(t);
-      lin_aligned->drop_after(at);
-      lin_aligned->schedule(at, rec.delta_torque_nm);
-    }
-    tel.ref_speed.push_back(w_raw);
-    tel.ref_aligned_speed.push_back(w_aligned);
-    tel.ref_accel.push_back(k == 0 ? 0.0 : (w_raw - prev_raw) / period);
-    tel.ref_aligned_accel.push_back(k == 0 ? 0.0 : (w_aligned - prev_aligned) / period);
-    prev_raw = w_raw;
-    prev_aligned = w_aligned;
+    refs.add(rec, tel);
     tel.records.push_back(rec);
 
     // The controller's protection latched a fault: the run ends once its ramp is over.
@@ -332,13 +395,6 @@ RunResult run_offline(const BenchConfig& s) {
     }
   }
 
-  std::vector<double> speed, accel;
-  speed.reserve(tel.records.size());
-  accel.reserve(tel.records.size());
-  for (const auto& rec : tel.records) {
-    speed.push_back(rec.speed_radps);
-    accel.push_back(rec.accel_radps2);
-  }
   Metrics& m = r.metrics;  // the outcome, so far; the counters and the deviations follow
   const control::ProtectionStats& ps = controller.protection_stats();
   m.feedback_held = ps.feedback_held;
@@ -356,16 +412,7 @@ RunResult run_offline(const BenchConfig& s) {
     m.commands_refused = ns.drive_limited_cycles;
     m.watchdog_trips = bus->emulator().stats().watchdog_trips;
   }
-  MetricInputs in{period,
-                  metrics_settle_samples(s),
-                  s.hf_cutoff_hz,
-                  &speed,
-                  &accel,
-                  &tel.ref_speed,
-                  &tel.ref_accel,
-                  &tel.ref_aligned_speed,
-                  &tel.ref_aligned_accel};
-  m = compute_metrics(in, std::move(m));
+  m = deviation_metrics(s, tel, std::move(m));
   if (cc.excitation.enabled()) r.identification = identify_window(tel.records, cc);
   m.tuning = tuning_record(controller, r.identification ? &*r.identification : nullptr);
   return r;

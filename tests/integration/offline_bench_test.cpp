@@ -15,6 +15,7 @@
 
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/control/analysis.hpp"
+#include "wtsim/control/telemetry.hpp"
 #include "wtsim/model/reference_turbine.hpp"
 
 namespace wtsim::sim {
@@ -348,6 +349,75 @@ TEST(OfflineBench, TelemetryCsvTimeFirstWithUnits) {
   EXPECT_EQ(csv.rfind("time_s,wind_mps,speed_radps,accel_radps2,", 0), 0u);
   EXPECT_EQ(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')),
             r.telemetry.records.size() + 1);
+}
+
+}  // namespace
+}  // namespace wtsim::sim
+
+namespace wtsim::sim {
+namespace {
+
+// A run read back from its telemetry (as a real-time run's is): the control records through the
+// CSV codec, then the references and the deviations by recorded_run. The offline bench computed
+// both in the loop: they must agree (the records to the CSV's printed precision).
+TEST(RecordedRun, TelemetryReadBackGivesTheOfflineReferencesAndMetrics) {
+  const config::Scenario s = config::load_scenario(
+      kTable1, {"duration_s=30", "plant.delay.k0=3", "plant.delay.lambda=0.7"});
+  const RunResult offline = run_offline(s);
+  const std::string csv = telemetry_csv(offline.telemetry);
+  std::vector<control::ControlRecord> back;
+  std::size_t from = csv.find('\n') + 1;  // past the header
+  while (from < csv.size()) {
+    const std::size_t nl = csv.find('\n', from);
+    std::string error;
+    const auto rec = control::parse_control_record(csv.substr(from, nl - from), &error);
+    ASSERT_TRUE(rec) << error;
+    back.push_back(*rec);
+    from = nl + 1;
+  }
+  ASSERT_EQ(back.size(), offline.telemetry.records.size());
+  for (std::size_t k = 0; k < back.size(); k += 97) {
+    const control::ControlRecord& a = offline.telemetry.records[k];
+    EXPECT_NEAR(back[k].time_s, a.time_s, 1e-6);
+    EXPECT_NEAR(back[k].speed_radps, a.speed_radps, 1e-9 * std::abs(a.speed_radps));
+    EXPECT_EQ(back[k].flags, a.flags);
+    EXPECT_EQ(back[k].fault, a.fault);
+  }
+  const RunResult rec = recorded_run(s, back);
+  ASSERT_EQ(rec.telemetry.ref_aligned_speed.size(), offline.telemetry.ref_aligned_speed.size());
+  for (std::size_t k = 0; k < back.size(); ++k) {
+    // The wind reference depends on the records' times only (printed to the microsecond).
+    EXPECT_NEAR(rec.telemetry.ref_speed[k], offline.telemetry.ref_speed[k],
+                1e-9 * offline.telemetry.ref_speed[k])
+        << k;
+    EXPECT_NEAR(rec.telemetry.ref_aligned_speed[k], offline.telemetry.ref_aligned_speed[k],
+                1e-9 * offline.telemetry.ref_aligned_speed[k])
+        << k;
+  }
+  ASSERT_TRUE(rec.metrics.deviations && offline.metrics.deviations);
+  EXPECT_NEAR(rec.metrics.deviations->acc_dev_rms, offline.metrics.deviations->acc_dev_rms,
+              1e-6 * offline.metrics.deviations->acc_dev_rms);
+  EXPECT_NEAR(rec.metrics.deviations->speed_dev_rms_radps,
+              offline.metrics.deviations->speed_dev_rms_radps,
+              1e-6 * offline.metrics.deviations->speed_dev_rms_radps);
+  EXPECT_EQ(rec.metrics.feedback_held, offline.metrics.feedback_held);
+  EXPECT_EQ(rec.metrics.limited_cycles, offline.metrics.limited_cycles);
+}
+
+TEST(RecordedRun, ParseControlRecordNamesTheBadColumn) {
+  std::string error;
+  EXPECT_FALSE(control::parse_control_record("0.04,8,100", &error));
+  EXPECT_NE(error.find("12 columns"), std::string::npos) << error;
+  EXPECT_FALSE(control::parse_control_record("0.04,8,abc,0,0,0,0,0,0,0,0,none", &error));
+  EXPECT_NE(error.find("speed_radps"), std::string::npos) << error;
+  EXPECT_FALSE(control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,300,none", &error));
+  EXPECT_NE(error.find("flags"), std::string::npos) << error;
+  EXPECT_FALSE(control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,4,melted", &error));
+  EXPECT_NE(error.find("fault"), std::string::npos) << error;
+  const auto ok = control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,4,overspeed,1,2", &error);
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->fault, control::FaultCause::kOverspeed);
+  EXPECT_EQ(ok->flags, 4);
 }
 
 }  // namespace

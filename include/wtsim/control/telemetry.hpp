@@ -4,6 +4,9 @@
 // Not real-time code: the real-time programs format on their writer thread.
 
 #include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
 
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/ident/identify.hpp"
@@ -14,6 +17,10 @@ namespace wtsim::control {
 const char* control_record_csv_header();
 // Writes one record's columns into buf (no newline); returns what snprintf returns.
 int format_control_record(const ControlRecord& r, char* buf, std::size_t size);
+// The inverse: a line's first 12 columns (those of the header; more may follow, e.g. the
+// offline references or the real-time figures). nullopt, and *error saying which column and
+// what was expected, for a line that is not a record.
+std::optional<ControlRecord> parse_control_record(std::string_view line, std::string* error);
 
 // Real-time safe. A record as the identification's sample (what `wtsim identify` reads from the
 // CSV: time, speed, the net command and the flags; the drives' reported torque as applied_nm).

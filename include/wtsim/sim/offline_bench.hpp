@@ -25,6 +25,8 @@
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/emulator/emulator_core.hpp"
 #include "wtsim/ident/identify.hpp"
+#include "wtsim/model/delay_schedule.hpp"
+#include "wtsim/model/reference_turbine.hpp"
 #include "wtsim/model/turbine.hpp"
 #include "wtsim/model/wind.hpp"
 #include "wtsim/sim/metrics.hpp"
@@ -84,6 +86,34 @@ struct RunResult {
 
 // Throws std::runtime_error on a scenario that cannot be built (e.g. a wind file too short).
 RunResult run_offline(const BenchConfig& s);
+
+// The real turbine beside a run, cycle by cycle: raw, and delay-aligned by the plant's delay
+// (its schedule, with plant.delay_change). The wind input: the continuous turbine J_t fed the
+// wind v(t) and v(t - d(t)); torque_sine: J_t fed the recorded Delta T_k through a hold, without
+// and with the delay. The same for the offline bench and a recorded run (recorded_run).
+class References {
+ public:
+  // turbine and wind (the wind input) must outlive it.
+  References(const BenchConfig& s, const OperatingPoint& op, const model::Turbine* turbine,
+             const model::Wind* wind);
+  void reserve(Telemetry& tel, std::size_t cycles) const;
+  // The references at rec.time_s into tel (not the record itself); cycles in time order.
+  void add(const control::ControlRecord& rec, Telemetry& tel);
+
+ private:
+  double period_;
+  model::DelaySchedule delay_;
+  std::optional<model::ReferenceTurbine> raw_, aligned_;
+  std::optional<model::ContinuousPlant> lin_raw_, lin_aligned_;
+  double prev_raw_, prev_aligned_;
+};
+
+// The deviations of tel's records from its references over the metrics window, over base.
+Metrics deviation_metrics(const BenchConfig& s, const Telemetry& tel, Metrics base = {});
+// A run recorded elsewhere (wtsim-controller --telemetry): its references computed from the
+// scenario's wind as offline, its deviations by the same metrics, the fault and the counters
+// the records show (held feedback, limited cycles). The outcome is the caller's to set.
+RunResult recorded_run(const BenchConfig& s, std::vector<control::ControlRecord> records);
 
 // The batch identification (ident::identify, as `wtsim identify` on the telemetry) of a run's
 // identification window: the records in [start_s, end_s) and the k0_max + 2 before it (the taps'

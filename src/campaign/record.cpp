@@ -1,5 +1,7 @@
 // A finished run's record (result.json): the one codec both for writing and for reading back.
 
+#include <algorithm>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "wtsim/campaign/campaign.hpp"
@@ -7,6 +9,33 @@
 namespace wtsim::campaign {
 
 using nlohmann::json;
+
+PlantRecord plant_record(const config::Scenario& s) {
+  // The emulator holds the delay as (k0 + lambda0) T, lambda0 in [0, 1): split back, a quotient
+  // a rounding error below an integer counting as that integer.
+  const double cycles = s.emulator.delay_s / s.controller.design.period_s;
+  PlantRecord p;
+  p.k0 = static_cast<int>(std::floor(cycles + 1e-9));
+  p.lambda = std::max(0.0, std::round((cycles - p.k0) * 1e9) / 1e9);
+  p.inertia_kgm2 = s.emulator.inertia_kgm2;
+  return p;
+}
+
+std::string design_label(const RunRecord& r) {
+  const sim::Metrics& m = r.metrics;
+  if (m.tuning && m.tuning->mode != "configured") return m.tuning->mode;
+  const bool matched = r.plant && r.plant->k0 == r.k0 &&
+                       std::abs(r.plant->lambda - r.lambda) < 1e-6 &&
+                       std::abs(r.plant->inertia_kgm2 - r.inertia_kgm2) <= 1e-9 * r.inertia_kgm2;
+  return matched ? "matched" : "configured";
+}
+
+const sim::EstimateRecord* identified(const RunRecord& r) {
+  if (!r.metrics.tuning) return nullptr;
+  const sim::Tuning& t = *r.metrics.tuning;
+  if (t.identification) return &*t.identification;
+  return t.estimate ? &*t.estimate : nullptr;
+}
 
 RunRecord make_record(const Run& r, const sim::Metrics& m, double wall_s) {
   const control::ControllerConfig& c = r.scenario.controller;
@@ -22,6 +51,7 @@ RunRecord make_record(const Run& r, const sim::Metrics& m, double wall_s) {
   rec.lambda = c.design.delay_fraction;
   rec.period_s = c.design.period_s;
   rec.inertia_kgm2 = c.design.shaft_inertia_kgm2;
+  rec.plant = plant_record(r.scenario);
   rec.input = c.input == control::ControllerConfig::Input::kWind ? "wind" : "torque_sine";
   rec.duration_s = r.scenario.duration_s;
   rec.metrics = m;
@@ -44,6 +74,13 @@ void to_json(json& j, const RunRecord& r) {
   j["lambda"] = r.lambda;
   j["period_s"] = r.period_s;
   j["inertia_kgm2"] = r.inertia_kgm2;
+  if (r.plant) {
+    j["plant"] = {
+        {"k0", r.plant->k0}, {"lambda", r.plant->lambda}, {"inertia_kgm2", r.plant->inertia_kgm2}};
+  } else {
+    j["plant"] = nullptr;
+  }
+  j["design"] = design_label(r);  // derived: not read back
   j["input"] = r.input;
   j["duration_s"] = r.duration_s;
   j["metrics"] = r.metrics;
@@ -64,6 +101,12 @@ void from_json(const json& j, RunRecord& r) {
   r.lambda = j.at("lambda").get<double>();
   r.period_s = j.at("period_s").get<double>();
   r.inertia_kgm2 = j.at("inertia_kgm2").get<double>();
+  r.plant.reset();
+  if (j.contains("plant") && !j.at("plant").is_null()) {  // absent in results before it
+    const json& p = j.at("plant");
+    r.plant = PlantRecord{p.at("k0").get<int>(), p.at("lambda").get<double>(),
+                          p.at("inertia_kgm2").get<double>()};
+  }
   r.input = j.at("input").get<std::string>();
   r.duration_s = j.at("duration_s").get<double>();
   r.metrics = j.at("metrics").get<sim::Metrics>();

@@ -23,14 +23,16 @@ using nlohmann::json;
 
 namespace {
 
-// The run's record, when it is complete with this fingerprint (a changed run is redone; an
-// unreadable record counts as not complete).
-std::optional<RunRecord> read_result(const fs::path& p, const std::string& fingerprint) {
+// The run's record, when it is complete with the run's fingerprint (a changed run is redone; an
+// unreadable record counts as not complete). A record from before the plant was recorded gets
+// it from the run (the fingerprint pins the scenario it was run with).
+std::optional<RunRecord> read_result(const fs::path& p, const Run& run) {
   std::ifstream in(p);
   if (!in) return std::nullopt;
   try {
     RunRecord r = json::parse(in).get<RunRecord>();
-    if (r.fingerprint != fingerprint) return std::nullopt;
+    if (r.fingerprint != run.fingerprint) return std::nullopt;
+    if (!r.plant) r.plant = plant_record(run.scenario);
     return r;
   } catch (const json::exception&) {
     return std::nullopt;
@@ -48,7 +50,7 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
   std::vector<std::size_t> todo;
   for (std::size_t i : mine) {
     const Run& r = c.runs[i];
-    if (read_result(out / "runs" / r.id / "result.json", r.fingerprint)) {
+    if (read_result(out / "runs" / r.id / "result.json", r)) {
       ++oc.skipped;
     } else {
       todo.push_back(i);
@@ -108,7 +110,7 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
   // Summaries over every complete run of the campaign in out_dir (all shards).
   std::vector<RunRecord> rows;
   for (const Run& r : c.runs) {
-    if (auto rec = read_result(out / "runs" / r.id / "result.json", r.fingerprint)) {
+    if (auto rec = read_result(out / "runs" / r.id / "result.json", r)) {
       std::string why;
       if (!meets(r.expect, rec->metrics, &why)) {
         ++oc.unexpected;

@@ -27,6 +27,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <atomic>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -56,6 +57,15 @@ struct Run {
   std::string fingerprint;  // of the resolved scenario document: a changed run is redone
 };
 
+// The plant as emulated (plant.*, else the design's): its delay split into (k0, lambda0) (the
+// delay before a plant.delay_change), its J_s.
+struct PlantRecord {
+  int k0 = 0;
+  double lambda = 0.0;
+  double inertia_kgm2 = 0.0;
+};
+PlantRecord plant_record(const config::Scenario& s);
+
 // A finished run as its result.json holds it: what ran, and its metrics. Its presence, with the
 // run's fingerprint, marks the run complete.
 struct RunRecord {
@@ -70,6 +80,8 @@ struct RunRecord {
   double lambda = 0.0;
   double period_s = 0.0;
   double inertia_kgm2 = 0.0;
+  // The plant; none in records written before it (the campaign fills it in from the run).
+  std::optional<PlantRecord> plant;
   std::string input;
   double duration_s = 0.0;
   sim::Metrics metrics;
@@ -77,6 +89,12 @@ struct RunRecord {
   std::string telemetry;  // relative to the campaign's output directory
 };
 RunRecord make_record(const Run& r, const sim::Metrics& m, double wall_s);
+// The design a run compares: its tuning's mode (configured, identified, tracking; configured
+// without one), or "matched" for a configured design equal to the plant (delay and J_s).
+std::string design_label(const RunRecord& r);
+// What the plant was identified as: the batch estimate of the identification window when there
+// is one, else the loop's recursive estimate; none without tuning.
+const sim::EstimateRecord* identified(const RunRecord& r);
 void to_json(nlohmann::json& j, const RunRecord& r);
 void from_json(const nlohmann::json& j, RunRecord& r);
 

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 namespace wtsim::campaign {
 namespace fs = std::filesystem;
@@ -88,22 +89,161 @@ void protection_table(std::ostringstream& os, const Campaign& c,
   os << "\n";
 }
 
+bool has_tuning(const std::vector<const RunRecord*>& rows) {
+  return std::any_of(rows.begin(), rows.end(),
+                     [](const RunRecord* r) { return r->metrics.tuning.has_value(); });
+}
+std::vector<const RunRecord*> pointers(const std::vector<RunRecord>& rows) {
+  std::vector<const RunRecord*> p;
+  p.reserve(rows.size());
+  for (const RunRecord& r : rows) p.push_back(&r);
+  return p;
+}
+
+std::string triple(int k0, double lambda, double inertia_kgm2) {
+  return "(" + std::to_string(k0) + ", " + fmt(lambda) + ", " + fmt(inertia_kgm2) + ")";
+}
+std::string plant_cell(const RunRecord& r) {
+  return r.plant ? triple(r.plant->k0, r.plant->lambda, r.plant->inertia_kgm2) : "–";
+}
+// A refusal before any estimate (too short, saturated, ...) leaves it zero.
+bool has_estimate(const sim::EstimateRecord& e) {
+  return e.inertia_kgm2 > 0.0;
+}
+// The identified plant; "rec." marks the loop's recursive estimate, a refusal its name.
+std::string identified_cell(const RunRecord& r) {
+  const sim::EstimateRecord* e = identified(r);
+  if (!e) return "–";
+  std::string s = has_estimate(*e) ? triple(e->k0, e->lambda, e->inertia_kgm2) : "–";
+  if (e->source == "recursive") s += " rec.";
+  if (!e->determined) s += " (" + e->refusal + ")";
+  return s;
+}
+std::string used_cell(const RunRecord& r) {
+  if (!r.metrics.tuning) return "–";
+  const sim::DesignRecord& d = r.metrics.tuning->used;
+  return "(" + std::to_string(d.k0) + ", " + fmt(d.lambda) + ", " + fmt(d.inertia_kgm2) + ", " +
+         fmt(d.multiple) + ")";
+}
+// The aligned relative acceleration deviation, when the run has one.
+std::optional<double> deviation(const RunRecord& r) {
+  const sim::Metrics& m = r.metrics;
+  if (!m.stable() || !m.deviations) return std::nullopt;
+  return m.deviations->acc_dev_rms_rel;
+}
+
+// Per plant, the deviation under each design against the matched design's (the runs with
+// tuning: compensation.design or an identification window).
+void design_table(std::ostringstream& os, const std::vector<RunRecord>& rows) {
+  static const char* const kDesigns[] = {"configured", "identified", "tracking", "matched"};
+  using Key = std::tuple<int, double, double>;  // the plant
+  std::map<Key, std::map<std::string, const RunRecord*>> by_plant;
+  std::vector<std::string> shadowed;
+  for (const RunRecord& r : rows) {
+    if (!r.metrics.tuning || !r.plant) continue;
+    auto& slot = by_plant[Key{r.plant->k0, r.plant->lambda, r.plant->inertia_kgm2}];
+    const std::string label = design_label(r);
+    if (slot.count(label)) {
+      shadowed.push_back(r.id);
+    } else {
+      slot[label] = &r;
+    }
+  }
+  if (by_plant.empty()) return;
+  os << "## Design against the plant\n\n";
+  os << "Per plant (k0, λ0, J_s): the aligned acceleration deviation RMS (relative) under the "
+        "configured design, the identified one (the identification window's estimate, then "
+        "fixed), the tracking one (redesigned as the loop's recursive estimate moves) and the "
+        "matched one (configured with the plant's true values), and each over the matched. "
+        "Identified: the batch estimate over the identification window of the identified run "
+        "(else the tracking run's); – where a run has no score.\n\n";
+  os << "| plant (k0, λ0, J_s) | identified (k0, λ0, J_s) | configured | identified | tracking "
+        "| matched | configured / matched | identified / matched | tracking / matched |\n";
+  os << "|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& [key, runs] : by_plant) {
+    const auto find = [&runs = runs](const char* d) -> const RunRecord* {
+      const auto it = runs.find(d);
+      return it == runs.end() ? nullptr : it->second;
+    };
+    const RunRecord* any = runs.begin()->second;
+    const RunRecord* ident = find("identified") ? find("identified") : find("tracking");
+    os << "| " << plant_cell(*any) << " | " << (ident ? identified_cell(*ident) : "–");
+    for (const char* d : kDesigns) {
+      const RunRecord* r = find(d);
+      if (!r) {
+        os << " | –";
+      } else if (const auto v = deviation(*r)) {
+        os << " | " << fmt(*v);
+      } else {
+        os << " | " << what_happened(r->metrics);
+      }
+    }
+    const RunRecord* matched = find("matched");
+    const std::optional<double> ref = matched ? deviation(*matched) : std::nullopt;
+    for (int i = 0; i < 3; ++i) {
+      const RunRecord* r = find(kDesigns[i]);
+      const std::optional<double> v = r ? deviation(*r) : std::nullopt;
+      os << " | " << (v && ref && *ref > 0.0 ? fmt(*v / *ref, 3) + "×" : "–");
+    }
+    os << " |\n";
+  }
+  if (!shadowed.empty()) {
+    os << "\nNot in the table (another run has the same plant and design): ";
+    for (std::size_t i = 0; i < shadowed.size(); ++i) os << (i ? ", " : "") << shadowed[i];
+    os << ".\n";
+  }
+  os << "\n";
+}
+
 }  // namespace
 
 std::string summary_csv(const std::vector<RunRecord>& rows) {
   std::ostringstream os;
-  os << "id,group,strategy,multiple,k0,lambda,input,duration_s,stable,diverged_at_s,outcome,fault,"
-        "fault_at_s";
+  const bool tuned = has_tuning(pointers(rows));
+  os << "id,group,strategy,multiple,k0,lambda,";
+  if (tuned) {
+    os << "inertia_kgm2,plant_k0,plant_lambda,plant_inertia_kgm2,design,ident_source,"
+          "ident_refusal,ident_k0,ident_lambda,ident_inertia_kgm2,used_k0,used_lambda,"
+          "used_inertia_kgm2,used_multiple,redesigns,";
+  }
+  os << "input,duration_s,stable,diverged_at_s,outcome,fault,fault_at_s";
   for (const sim::DeviationField& f : sim::deviation_fields()) os << ',' << f.key;
   os << ",wall_s\n";
   for (const RunRecord& r : rows) {
     const sim::Metrics& m = r.metrics;
     const bool faulted = m.fault != control::FaultCause::kNone;
     os << r.id << ',' << r.group << ',' << r.strategy << ',' << csv_number(r.multiple) << ','
-       << r.k0 << ',' << csv_number(r.lambda) << ',' << r.input << ',' << csv_number(r.duration_s)
-       << ',' << (m.stable() ? "true" : "false") << ','
-       << (m.stable() ? "" : csv_number(m.stopped_at_s)) << ',' << sim::to_string(m.outcome) << ','
-       << (faulted ? control::to_string(m.fault) : "") << ','
+       << r.k0 << ',' << csv_number(r.lambda) << ',';
+    if (tuned) {
+      os << csv_number(r.inertia_kgm2) << ',';
+      if (r.plant) {
+        os << r.plant->k0 << ',' << csv_number(r.plant->lambda) << ','
+           << csv_number(r.plant->inertia_kgm2) << ',';
+      } else {
+        os << ",,,";
+      }
+      os << design_label(r) << ',';
+      if (const sim::EstimateRecord* e = identified(r)) {
+        os << e->source << ',' << e->refusal << ',';
+        if (has_estimate(*e)) {
+          os << e->k0 << ',' << csv_number(e->lambda) << ',' << csv_number(e->inertia_kgm2) << ',';
+        } else {
+          os << ",,,";
+        }
+      } else {
+        os << ",,,,,";
+      }
+      if (m.tuning) {
+        const sim::DesignRecord& d = m.tuning->used;
+        os << d.k0 << ',' << csv_number(d.lambda) << ',' << csv_number(d.inertia_kgm2) << ','
+           << csv_number(d.multiple) << ',' << m.tuning->redesigns << ',';
+      } else {
+        os << ",,,,,";
+      }
+    }
+    os << r.input << ',' << csv_number(r.duration_s) << ',' << (m.stable() ? "true" : "false")
+       << ',' << (m.stable() ? "" : csv_number(m.stopped_at_s)) << ',' << sim::to_string(m.outcome)
+       << ',' << (faulted ? control::to_string(m.fault) : "") << ','
        << (faulted ? csv_number(m.fault_at_s) : "");
     for (const sim::DeviationField& f : sim::deviation_fields()) {
       os << ',' << (m.deviations ? csv_optional(f.get(*m.deviations)) : "");
@@ -126,6 +266,7 @@ std::string report_md(const Campaign& c, const std::vector<RunRecord>& rows, std
         "zero-phase low-pass. – marks a run with no score: one that tripped, diverged or "
         "stopped before its metrics window.\n\n";
   protection_table(os, c, rows);
+  design_table(os, rows);
   std::map<std::string, std::vector<const RunRecord*>> by_group;
   std::vector<std::string> order;
   for (const RunRecord& r : rows) {
@@ -135,14 +276,29 @@ std::string report_md(const Campaign& c, const std::vector<RunRecord>& rows, std
   using D = sim::Deviations;
   for (const std::string& g : order) {
     os << "## " << g << "\n\n";
-    os << "| run | strategy | M | delay (k0, λ0) | controller | acc. dev. RMS rel. (aligned) | "
+    // A group with tuning: the plant, the design mode, what was identified (the batch estimate
+    // of the identification window, else the recursive; "rec."), the design in effect at the end.
+    const bool tuned = has_tuning(by_group[g]);
+    os << "| run | strategy | M | "
+       << (tuned ? "design configured (k0, λ0, J_s)" : "delay (k0, λ0)") << " | "
+       << (tuned ? "plant (k0, λ0, J_s) | design | identified (k0, λ0, J_s) | design used (k0, "
+                   "λ0, J_s, M) | "
+                 : "")
+       << "controller | acc. dev. RMS rel. (aligned) | "
           "acc. dev. RMS rel. (raw) | speed dev. RMS aligned (rad/s) | speed dev. RMS raw "
           "(rad/s) | HF speed fluct. RMS (rad/s) | reference HF (rad/s) |\n";
-    os << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    os << "|---|---|---|---|" << (tuned ? "---|---|---|---|" : "")
+       << "---|---|---|---|---|---|---|\n";
     for (const RunRecord* r : by_group[g]) {
       const sim::Metrics& m = r->metrics;
-      os << "| " << r->id << " | " << r->strategy << " | " << fmt(r->multiple) << " | (" << r->k0
-         << ", " << fmt(r->lambda) << ") | " << what_happened(m);
+      os << "| " << r->id << " | " << r->strategy << " | " << fmt(r->multiple) << " | ";
+      if (tuned) {
+        os << triple(r->k0, r->lambda, r->inertia_kgm2) << " | " << plant_cell(*r) << " | "
+           << design_label(*r) << " | " << identified_cell(*r) << " | " << used_cell(*r) << " | ";
+      } else {
+        os << "(" << r->k0 << ", " << fmt(r->lambda) << ") | ";
+      }
+      os << what_happened(m);
       if (m.stable() && m.deviations) {
         os << " | " << cell(m, &D::acc_dev_rms_rel) << " | " << cell(m, &D::acc_dev_rms_rel_raw)
            << " | " << cell(m, &D::speed_dev_rms_radps) << " | "

@@ -6,7 +6,10 @@ DIR/figures/. Uses Debian's python3-matplotlib (Agg backend, no display).
 
 For every group of wind runs: per multiple, the acceleration and the speed of each strategy
 beside the real turbine (the paper's Figs. 9-12), and the wind (Fig. 5). For every group of
-torque_sine runs: the acceleration deviation against the multiple per strategy (Fig. 4).
+torque_sine runs: the acceleration deviation against the multiple per strategy (Fig. 4). When
+runs have tuning (compensation.design, an identification window): the deviation of each design
+over the matched design's, against the plant's lambda0, a panel per plant k0 (groups with tuning
+get no time plots: their runs differ in the plant, not only in the strategy and the multiple).
 """
 import csv
 import json
@@ -40,9 +43,9 @@ def window(t, *series):
     return [[s[i] for i in idx] for s in (t,) + series]
 
 
-def save(fig, out, name):
+def save(fig, out, name, rect=(0, 0, 1, 1)):
     path = os.path.join(out, name)
-    fig.tight_layout()
+    fig.tight_layout(rect=rect)
     fig.savefig(path + ".tmp.png", dpi=110)
     os.replace(path + ".tmp.png", path)
     plt.close(fig)
@@ -130,6 +133,65 @@ def plot_sine_group(group, runs, root, out):
     save(fig, out, f"{group}_deviation_vs_multiple.png")
 
 
+DESIGNS = ("configured", "identified", "tracking")  # each over "matched"
+
+
+def deviation(r):
+    m = r["metrics"]
+    return m["acc_dev_rms_rel"] if m["stable"] else None
+
+
+def plot_design_ratio(name, runs, out):
+    # The runs' design label ("design") and plant are the campaign's (record.cpp), not redone here.
+    by_plant = {}
+    for r in runs:
+        p = r["plant"]
+        by_plant.setdefault((p["k0"], p["lambda"], p["inertia_kgm2"]), {}).setdefault(r["design"], r)
+    k0s = sorted({k[0] for k in by_plant})
+    if not k0s:
+        return
+    fig, axes = plt.subplots(1, len(k0s), figsize=(2.7 * len(k0s) + 1, 4.2), sharey=True,
+                             squeeze=False)
+    # Identified and tracking often coincide: told apart by marker and line.
+    style = {"configured": dict(color="tab:red", marker="o", ms=6, ls="-"),
+             "identified": dict(color="tab:blue", marker="o", ms=8, ls="-", mfc="none", mew=1.5),
+             "tracking": dict(color="tab:green", marker="s", ms=4, ls="--")}
+    for ax, k0 in zip(axes[0], k0s):
+        for n, d in enumerate(DESIGNS):
+            pts, lost = [], []
+            for (k, lam, _j), rs in sorted(by_plant.items()):
+                if k != k0 or d not in rs:
+                    continue
+                ref = deviation(rs["matched"]) if "matched" in rs else None
+                v = deviation(rs[d])
+                if v is not None and ref:
+                    pts.append((lam, v / ref))
+                elif v is None:
+                    lost.append(lam)
+            if pts:
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], label=d, **style[d])
+            if lost:  # no score (tripped or diverged): a row of crosses at the top, one per design
+                ax.plot(lost, [0.96 - 0.06 * n] * len(lost), "x", color=style[d]["color"], ms=7,
+                        mew=2, ls="none", transform=ax.get_xaxis_transform(),
+                        label=f"{d}: no score (tripped)")
+        ax.axhline(1.0, color="black", lw=1.0)
+        ax.axhline(1.2, color="gray", lw=0.8, ls="--")
+        ax.set_yscale("log")
+        ax.set_xlim(0.0, 1.0)
+        ax.set_title(f"plant k0 = {k0}")
+        ax.set_xlabel("plant λ0")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("acc. dev. RMS / matched design's")
+    handles = {}
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=min(len(handles), 3),
+               fontsize=8)
+    fig.suptitle(f"{name}: deviation over the matched design (1: matched; dashed: 1.2×)")
+    save(fig, out, f"{name}_deviation_ratio.png", rect=(0, 0.14, 1, 0.95))
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: plot_campaign.py CAMPAIGN_OUTPUT_DIR")
@@ -141,7 +203,12 @@ def main():
     groups = {}
     for r in summary["runs"]:
         groups.setdefault(r["group"], []).append(r)
+    tuned = [r for r in summary["runs"] if r["metrics"].get("tuning") and r.get("plant")]
+    if tuned:
+        plot_design_ratio(summary["campaign"], tuned, out)
     for g, runs in groups.items():
+        if any(r["metrics"].get("tuning") for r in runs):
+            continue
         if all(r["input"] == "torque_sine" for r in runs):
             plot_sine_group(g, runs, root, out)
         elif any(r["metrics"]["stable"] for r in runs):

@@ -186,7 +186,20 @@ TEST_F(CampaignTest, CliWritesReportSummaryAndResumes) {
   for (const char* f : {"summary.csv", "summary.json", "report.md"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
-  EXPECT_THAT(test::slurp(out / "report.md"), HasSubstr("Corrector over suppressor"));
+  const std::string report = test::slurp(out / "report.md");
+  EXPECT_THAT(report, HasSubstr("Corrector over suppressor"));
+  // Without tuning, the paper's columns alone.
+  EXPECT_THAT(report, HasSubstr("| run | strategy | M | delay (k0, λ0) | controller |"));
+  EXPECT_THAT(report, Not(HasSubstr("identified (k0")));
+  EXPECT_THAT(report, Not(HasSubstr("Design against the plant")));
+  const std::string csv = test::slurp(out / "summary.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "id,group,strategy,multiple,k0,lambda,input,duration_s,stable,diverged_at_s,outcome,"
+            "fault,fault_at_s,acc_dev_rms_rel,acc_dev_rms_rel_raw,acc_dev_rms,acc_dev_peak,"
+            "acc_dev_rms_raw,acc_dev_peak_raw,ref_acc_rms,speed_dev_rms_radps,speed_dev_peak_radps,"
+            "speed_dev_rms_radps_raw,speed_dev_peak_radps_raw,hf_speed_fluct_rms_radps,"
+            "ref_hf_speed_fluct_rms_radps,ref_hf_speed_fluct_rms_radps_raw,hf_speed_dev_rms_radps,"
+            "hf_speed_dev_rms_radps_raw,wall_s");
   r = test::run_process({WTSIM_BIN, "campaign", c, "--out", out.string(), "--no-plots"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("0 run now, 13 already complete"));
@@ -279,6 +292,139 @@ TEST_F(CampaignTest, FaultCampaignBehavesAsItDocuments) {
         "inertia-mismatch__inertia_kgm2=0.648", "inertia-mismatch__inertia_kgm2=0.792"}) {
     EXPECT_LT(m[id]["acc_dev_rms_rel"].get<double>(), 3.0 * base) << id;
   }
+}
+
+// A small identification campaign (config/campaigns/identification.yaml's shape): two plants
+// (k0 3 and 5, lambda0 0.3, J_s 0.8) under the design (4, 0.5, 0.72) configured, identified and
+// tracking, and the matched design. The report and the summary carry the plant, the design and
+// what was identified, and the identified plant is the one the file sets.
+TEST_F(CampaignTest, IdentificationCampaignReportsTheIdentifiedPlant) {
+  const std::string common =
+      "      duration_s: 25\n"
+      "      metrics.settle_s: 12\n"
+      "      emulator.faults.drop_feedback_fraction: 0.01\n"
+      "      plant.inertia_kgm2: 0.8\n"
+      "      identification: {excitation: prbs, amplitude_nm: 2, duration_s: 10}\n";
+  const std::string c = write("id.yaml", "name: id-small\nbase: " + std::string(WTSIM_SOURCE_DIR) +
+                                             "/config/scenarios/table1.yaml\n"
+                                             "groups:\n"
+                                             "  - name: mismatched\n"
+                                             "    set:\n" +
+                                             common +
+                                             "      plant.delay.lambda: 0.3\n"
+                                             "    matrix:\n"
+                                             "      compensation.design: [configured, identified, "
+                                             "tracking]\n"
+                                             "      plant.delay.k0: [3, 5]\n"
+                                             "  - name: matched\n"
+                                             "    set:\n" +
+                                             common +
+                                             "      bench.inertia_kgm2: 0.8\n"
+                                             "      compensation.multiple: 9\n"
+                                             "      bench.delay.lambda: 0.3\n"
+                                             "    matrix:\n"
+                                             "      bench.delay.k0: [3, 5]\n");
+  const Campaign camp = load_campaign(c);
+  ASSERT_EQ(camp.runs.size(), 8u);
+  const auto out = dir_ / "id";
+  auto r = test::run_process({WTSIM_BIN, "campaign", c, "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+
+  // The plant's k0 and the design each run has, as the file writes them.
+  const auto param = [](const campaign::Run& run, const std::string& key) {
+    for (const auto& [k, v] : run.params) {
+      if (k == key) return v;
+    }
+    return std::string();
+  };
+  std::map<std::string, std::pair<int, std::string>> expected;  // id -> (plant k0, design)
+  for (const campaign::Run& run : camp.runs) {
+    expected[run.id] =
+        run.group == "matched"
+            ? std::pair{std::stoi(param(run, "bench.delay.k0")), "matched"}
+            : std::pair{std::stoi(param(run, "plant.delay.k0")), param(run, "compensation.design")};
+  }
+
+  // summary.csv: the new columns, by name.
+  std::ifstream csv(out / "summary.csv");
+  std::string line;
+  std::getline(csv, line);
+  std::map<std::string, std::size_t> col;
+  {
+    std::stringstream ss(line);
+    std::size_t i = 0;
+    for (std::string x; std::getline(ss, x, ',');) col[x] = i++;
+  }
+  for (const char* k : {"plant_k0", "plant_lambda", "plant_inertia_kgm2", "design", "ident_source",
+                        "ident_k0", "ident_lambda", "ident_inertia_kgm2", "used_k0", "used_lambda",
+                        "used_inertia_kgm2", "used_multiple"}) {
+    ASSERT_TRUE(col.count(k)) << k << " not in " << line;
+  }
+  std::size_t rows = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    const std::string& id = f[col["id"]];
+    ASSERT_TRUE(expected.count(id)) << id;
+    const auto& [k0, design] = expected[id];
+    ++rows;
+    EXPECT_EQ(f[col["design"]], design) << id;
+    EXPECT_EQ(std::stoi(f[col["plant_k0"]]), k0) << id;
+    EXPECT_NEAR(std::stod(f[col["plant_lambda"]]), 0.3, 1e-9) << id;
+    EXPECT_NEAR(std::stod(f[col["plant_inertia_kgm2"]]), 0.8, 1e-9) << id;
+    // Every run has the identification window: its batch estimate is the plant.
+    EXPECT_EQ(f[col["ident_source"]], "batch") << id;
+    EXPECT_EQ(std::stoi(f[col["ident_k0"]]), k0) << id;
+    EXPECT_NEAR(std::stod(f[col["ident_lambda"]]), 0.3, 0.02) << id;
+    EXPECT_NEAR(std::stod(f[col["ident_inertia_kgm2"]]), 0.8, 0.02) << id;
+    // The identified design switches to the plant; the configured one stays (4, 0.5, 0.72).
+    if (design == "identified") {
+      EXPECT_EQ(std::stoi(f[col["used_k0"]]), k0) << id;
+      EXPECT_NEAR(std::stod(f[col["used_inertia_kgm2"]]), 0.8, 0.02) << id;
+    } else if (design == "configured") {
+      EXPECT_EQ(std::stoi(f[col["used_k0"]]), 4) << id;
+      EXPECT_EQ(std::stod(f[col["used_inertia_kgm2"]]), 0.72) << id;
+    }
+  }
+  EXPECT_EQ(rows, 8u);
+
+  // result.json through its codec: the plant and the identified estimate.
+  for (const campaign::Run& run : camp.runs) {
+    const RunRecord rec =
+        nlohmann::json::parse(std::ifstream(out / "runs" / run.id / "result.json"))
+            .get<RunRecord>();
+    ASSERT_TRUE(rec.plant.has_value()) << run.id;
+    EXPECT_EQ(rec.plant->k0, expected[run.id].first) << run.id;
+    const sim::EstimateRecord* e = identified(rec);
+    ASSERT_NE(e, nullptr) << run.id;
+    EXPECT_EQ(e->k0, expected[run.id].first) << run.id;
+    EXPECT_EQ(design_label(rec), expected[run.id].second) << run.id;
+  }
+
+  // report.md: the group tables' new columns and the table per plant, its rows the file's
+  // plants, the identified k0 the plant's; the figure.
+  const std::string report = test::slurp(out / "report.md");
+  EXPECT_THAT(report, HasSubstr("| plant (k0, λ0, J_s) | design | identified (k0, λ0, J_s) | "
+                                "design used (k0, λ0, J_s, M) |"));
+  EXPECT_THAT(report, HasSubstr("## Design against the plant"));
+  EXPECT_THAT(report, HasSubstr("| configured | identified | tracking | matched | configured / "
+                                "matched | identified / matched | tracking / matched |"));
+  EXPECT_THAT(report, HasSubstr("\n| (3, 0.3, 0.8) | (3, "));
+  EXPECT_THAT(report, HasSubstr("\n| (5, 0.3, 0.8) | (5, "));
+  EXPECT_TRUE(fs::exists(out / "figures/id-small_deviation_ratio.png"));
+  EXPECT_THAT(report, HasSubstr("(figures/id-small_deviation_ratio.png)"));
+
+  // A record from before the plant was recorded is still complete: the plant comes from the run.
+  const fs::path old = out / "runs" / camp.runs[0].id / "result.json";
+  auto j = nlohmann::json::parse(std::ifstream(old));
+  j.erase("plant");
+  std::ofstream(old) << j.dump(2);
+  r = test::run_process({WTSIM_BIN, "campaign", c, "--out", out.string(), "--no-plots"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("0 run now, 8 already complete"));
+  const auto summary = nlohmann::json::parse(std::ifstream(out / "summary.json"));
+  EXPECT_EQ(summary["runs"][0]["plant"]["k0"].get<int>(), expected[camp.runs[0].id].first);
 }
 
 TEST_F(CampaignTest, AnUnmetExpectationFailsTheCampaign) {

@@ -243,6 +243,11 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
                                     std::min(x.max_frequency_hz, nyquist));
     x.min_frequency_hz = id->number("min_frequency_hz", Range{0.0, x.max_frequency_hz, true, false},
                                     std::min(x.min_frequency_hz, x.max_frequency_hz));
+    if (id->has("multiple")) {
+      tu.window_multiple = id->number("multiple", Range{1.0, d.multiple});
+    } else {
+      id->raw("multiple");
+    }
     x.seed =
         static_cast<std::uint32_t>(id->integer("seed", 0, 2147483647L, static_cast<int>(x.seed)));
     id->finish();

@@ -32,10 +32,11 @@ double ControllerCore::delta_torque(double t, double speed_radps) const noexcept
 
 void ControllerCore::reset(double t0, double speed0) noexcept {
   const double dt = delta_torque(t0, speed0);
-  if (!(strategy_.design() == c_.design)) strategy_.redesign(c_.design, dt);
+  tuning_.reset();
+  // The design the run starts with: the configured one, or the identification window's.
+  if (!(strategy_.design() == tuning_.initial())) strategy_.redesign(tuning_.initial(), dt);
   strategy_.reset(dt, speed0);
   protection_.reset(speed0);
-  tuning_.reset();
   last_u_ = strategy_.steady_state(dt).command_nm;
   offset_ = offset_step_ = 0.0;
 }

@@ -56,6 +56,10 @@ const SelfTuningConfig& checked(const SelfTuningConfig& c, const ExcitationConfi
   if (!non_negative(c.inertia_tolerance)) bad("inertia_tolerance", ">= 0");
   if (!non_negative(c.min_interval_s)) bad("min_interval_s", ">= 0 s");
   if (!non_negative(c.switch_ramp_s)) bad("switch_ramp_s", ">= 0 s");
+  if (c.window_multiple && !(*c.window_multiple >= 1.0)) bad("window_multiple", ">= 1");
+  if (c.window_multiple && !x.enabled()) {
+    bad("window_multiple", "an identification excitation (the window it applies to)");
+  }
   return c;
 }
 
@@ -66,17 +70,23 @@ SelfTuning::SelfTuning(const SelfTuningConfig& c, const ExcitationConfig& excita
     : c_(checked(c, excitation)),
       excitation_(excitation, configured.period_s),
       configured_(configured),
+      initial_(configured),
       current_(configured),
       next_(configured),
       target_inertia_(configured.target_inertia_kgm2()),
       estimator_(estimator_options(c, configured)) {
   model::validate(configured);
+  if (c.window_multiple) initial_.multiple = *c.window_multiple;
+  model::validate(initial_);
+  reset();
 }
 
 void SelfTuning::reset() noexcept {
   estimator_.reset();
   excitation_.reset();
-  current_ = next_ = configured_;
+  current_ = next_ = initial_;
+  window_pending_ = excitation_.config().enabled() &&
+                    (c_.mode == DesignMode::kIdentified || !(initial_ == configured_));
   last_switch_s_ = -1e300;
   pending_ = false;
   stats_ = SelfTuningStats{};
@@ -124,15 +134,27 @@ bool SelfTuning::design_from(const ident::RecursiveEstimate& e,
 
 const model::CompensationDesign* SelfTuning::due(double t) noexcept {
   pending_ = false;
-  switch (c_.mode) {
-    case DesignMode::kConfigured:
-      return nullptr;
-    case DesignMode::kIdentified:
-      if (stats_.identification_done || t < excitation_.config().end_s()) return nullptr;
+  if (window_pending_) {
+    if (t < excitation_.config().end_s()) return nullptr;
+    // The window's end: the mode's design (the estimate, when determined), else configured.
+    window_pending_ = false;
+    next_ = configured_;
+    if (c_.mode == DesignMode::kIdentified) {
       stats_.identification_done = true;
       stats_.identification = estimator_.estimate();
-      pending_ = determined(stats_.identification) && design_from(stats_.identification, next_);
-      break;
+      stats_.identification_applied =
+          determined(stats_.identification) && design_from(stats_.identification, next_);
+      if (!stats_.identification_applied) next_ = configured_;
+    } else if (c_.mode == DesignMode::kTracking) {
+      if (!(determined(stats_.last) && design_from(stats_.last, next_))) next_ = configured_;
+    }
+    pending_ = !(next_ == current_);
+    return pending_ ? &next_ : nullptr;
+  }
+  switch (c_.mode) {
+    case DesignMode::kConfigured:
+    case DesignMode::kIdentified:
+      return nullptr;
     case DesignMode::kTracking:
       if (t - last_switch_s_ < c_.min_interval_s) return nullptr;
       pending_ = determined(stats_.last) && outside(stats_.last, current_) &&
@@ -146,14 +168,16 @@ void SelfTuning::switched(double t, bool applied) noexcept {
   if (!pending_) return;
   pending_ = false;
   last_switch_s_ = t;  // a failed switch is not retried at once either
-  if (!applied) return;
+  if (!applied) {
+    if (c_.mode == DesignMode::kIdentified) stats_.identification_applied = false;
+    return;
+  }
   current_ = next_;
   if (stats_.redesigns < SelfTuningStats::kMaxLogged) {
     stats_.log[stats_.redesigns] = {
         t, current_, c_.mode == DesignMode::kIdentified ? stats_.identification : stats_.last};
   }
   ++stats_.redesigns;
-  if (c_.mode == DesignMode::kIdentified) stats_.identification_applied = true;
 }
 
 void SelfTuning::observe(const ident::CycleSample& s) noexcept {

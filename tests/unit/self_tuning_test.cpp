@@ -406,6 +406,40 @@ TEST(SelfTuningLoop, IdentifiedRedesignsOnceAtTheWindowsEndToTheTruePlant) {
   }
 }
 
+// The identification window under its own multiple (identification.multiple): M = 1 is no
+// compensation at all (F = 1, K = 0), so on a plant far from the design (k0 6 against 4, which
+// the configured design at M = 10 cannot hold) the window is stable; at its end each mode takes
+// its design: configured the configured one, identified and tracking the plant as estimated.
+TEST(SelfTuningLoop, TheWindowsOwnMultipleThenEachModesDesign) {
+  for (const DesignMode mode :
+       {DesignMode::kConfigured, DesignMode::kIdentified, DesignMode::kTracking}) {
+    ControllerConfig c = loop_config(mode, 2.0, 0.0, 12.0);
+    c.tuning.window_multiple = 1.0;
+    Plant plant(6, 0.5, 0.8, 50.0, 2e-4);
+    std::vector<double> multiples;
+    const LoopRun run = run_loop(c, plant, 600, [&](double, ControllerCore& core, Plant&) {
+      multiples.push_back(core.strategy().design().multiple);
+    });
+    const std::size_t end = first_cycle_at(12.0);
+    EXPECT_EQ(redesign_cycles(run.cycles), std::vector<std::size_t>{end}) << to_string(mode);
+    for (std::size_t k = 0; k < end; ++k) {
+      ASSERT_EQ(multiples[k], 1.0) << to_string(mode) << " cycle " << k;
+      // M = 1: the command is Delta T plus the excitation (F = 1, K = 0), limits aside.
+      ASSERT_NEAR(run.cycles[k].rec.command_nm,
+                  run.cycles[k].rec.delta_torque_nm + run.cycles[k].excitation, 1e-9)
+          << to_string(mode) << " cycle " << k;
+    }
+    if (mode == DesignMode::kConfigured) {
+      EXPECT_EQ(run.design, table1());
+    } else {
+      EXPECT_EQ(run.design.delay_cycles, 6) << to_string(mode);
+      EXPECT_NEAR(run.design.delay_fraction, 0.5, 0.02) << to_string(mode);
+      EXPECT_NEAR(run.design.shaft_inertia_kgm2, 0.8, 0.8 * 0.01) << to_string(mode);
+      EXPECT_NEAR(run.design.target_inertia_kgm2(), table1().target_inertia_kgm2(), 1e-9);
+    }
+  }
+}
+
 // Identified on data that cannot determine the plant (no excitation, a constant input: a
 // constant command): the configured design is kept, and said.
 TEST(SelfTuningLoop, IdentifiedKeepsTheConfiguredDesignWhenNotDetermined) {

@@ -73,7 +73,8 @@ class ControllerCore {
   // Delta T at time t and shaft speed omega.
   double delta_torque(double t, double speed_radps) const noexcept;
   // Real-time safe. Starts at the operating point (t0, omega0) in the steady state of the
-  // compensated loop under Delta T(t0, omega0) (Strategy::reset) with the configured design,
+  // compensated loop under Delta T(t0, omega0) (Strategy::reset) with the run's first design
+  // (the configured one, or the identification window's: SelfTuning::initial),
   // clears every protective counter (not a latched fault: see reset_fault) and restarts the
   // self-tuning.
   void reset(double t0, double speed0) noexcept;

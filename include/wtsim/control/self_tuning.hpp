@@ -24,6 +24,13 @@
 // max(lambda half-width, delay_tolerance_cycles), or J_s by more than
 // max(its half-width, inertia_tolerance J_s).
 //
+// The identification window's design. With identification.multiple (window_multiple) set, the
+// window runs under the configured design at that multiple (1: no compensation at all, F = 1 and
+// K = 0, stable whatever the plant's delay): a plant the configured design cannot hold is still
+// identified. At the window's end the loop switches, in every mode, to what the mode gives: the
+// configured design (configured), the estimate when determined and the configured design
+// otherwise (identified; tracking then goes on).
+//
 // The switch is bumpless: the new filters start in the steady state under the present Delta T
 // (Strategy::redesign), and the difference between the last command and the new design's first
 // is added as an offset that ramps to zero over switch_ramp_s, no faster than half the
@@ -58,6 +65,8 @@ struct SelfTuningConfig {
   double inertia_tolerance = 0.02;
   double min_interval_s = 5.0;
   double switch_ramp_s = 1.0;
+  // The identification window's multiple (identification.multiple); unset: the configured one.
+  std::optional<double> window_multiple;
 };
 
 // One redesign: when, and the design switched to (and the estimate it came from).
@@ -84,8 +93,10 @@ class SelfTuning {
   SelfTuning(const SelfTuningConfig& c, const ExcitationConfig& excitation,
              const model::CompensationDesign& configured);
 
-  // Real-time safe. Back to the start: the estimator empty, the configured design.
+  // Real-time safe. Back to the start: the estimator empty, the design of the start (initial()).
   void reset() noexcept;
+  // The design the run starts with: the window's when it has its own multiple, else configured.
+  const model::CompensationDesign& initial() const noexcept { return initial_; }
   // Real-time safe. Before the cycle at t: the design to switch to now, or nullptr.
   const model::CompensationDesign* due(double t) noexcept;
   // Real-time safe. The switch to *due(t) was made (or failed: applied false).
@@ -110,7 +121,8 @@ class SelfTuning {
  private:
   SelfTuningConfig c_;
   Excitation excitation_;
-  model::CompensationDesign configured_, current_, next_;
+  model::CompensationDesign configured_, initial_, current_, next_;
+  bool window_pending_ = false;  // the window's end is still to come
   double target_inertia_;
   ident::RecursiveIdentifier estimator_;
   double last_switch_s_ = -1e300;

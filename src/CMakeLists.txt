@@ -109,6 +109,7 @@ target_link_libraries(wtsim_config PUBLIC wtsim_sim wtsim_canopen yaml-cpp)
 
 add_library(wtsim_campaign STATIC
   campaign/campaign.cpp campaign/record.cpp campaign/run_pool.cpp campaign/report.cpp
+  campaign/realtime.cpp
   campaign/plot.cpp)
 wtsim_layer(wtsim_campaign campaign)
 target_link_libraries(wtsim_campaign PUBLIC wtsim_config PRIVATE wtsim_io Threads::Threads

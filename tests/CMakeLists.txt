@@ -119,6 +119,12 @@ set_tests_properties(e2e_third_party_master_vm PROPERTIES LABELS e2e RUN_SERIAL 
 add_test(NAME e2e_identify_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_identify_vm.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+# A YAML campaign on the real pair (wtsim campaign --realtime --emulator): three runs of 20 s,
+# stopped in the second and resumed without redoing the first, one tripping as expected, the
+# report's real-time table and prediction error (check_campaign.py).
+add_test(NAME e2e_realtime_campaign_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_campaign_vm.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e_realtime_campaign_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
 add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
 add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)

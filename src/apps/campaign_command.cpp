@@ -27,6 +27,11 @@ struct CampaignCmdOptions {
   int jobs = 0;
   bool no_plots = false;
   std::string plot_script;
+  bool realtime = false;
+  std::string interface;
+  bool emulator = false;
+  bool continue_after_trip = false;
+  double settle_s = 2.0;
 };
 
 std::string default_plot_script() {
@@ -49,6 +54,23 @@ int run(const CampaignCmdOptions& o) {
   std::tie(opt.shard_index, opt.shard_count) = campaign::parse_shard(o.shard);
   opt.plots = !o.no_plots;
   opt.plot_script = o.plot_script.empty() ? default_plot_script() : o.plot_script;
+  if (o.realtime) {
+    if (o.shard != "1/1") {
+      throw std::runtime_error("--shard " + o.shard +
+                               " with --realtime: one bench runs one test at a time");
+    }
+    if (o.interface.empty()) throw std::runtime_error("--realtime needs --interface IFACE");
+    campaign::RealtimeOptions& ro = opt.realtime.emplace();
+    ro.interface = o.interface;
+    ro.emulator = o.emulator;
+    ro.continue_after_trip = o.continue_after_trip;
+    ro.settle_s = o.settle_s;
+    std::error_code ec;
+    ro.program_dir = std::filesystem::read_symlink("/proc/self/exe", ec).parent_path().string();
+    campaign::check_realtime(c, ro);  // before anything starts
+  } else if (o.emulator || !o.interface.empty() || o.continue_after_trip) {
+    throw std::runtime_error("--interface, --emulator and --continue-after-trip need --realtime");
+  }
   if (opt.plots && !std::filesystem::exists(opt.plot_script)) {
     throw std::runtime_error("the plotting script '" + opt.plot_script +
                              "' does not exist (set --plot-script or use --no-plots)");
@@ -66,6 +88,7 @@ int run(const CampaignCmdOptions& o) {
       oc.interrupted ? "; interrupted, start again to resume" : "");
   std::fprintf(stderr, "outputs in %s (summary.csv, summary.json, report.md)\n", o.out.c_str());
   if (oc.interrupted) return 130;
+  if (oc.stopped_early) return 1;
   if (oc.unexpected) {
     std::fprintf(stderr, "campaign %s: %zu runs do not behave as the campaign file expects\n",
                  c.name.c_str(), oc.unexpected);
@@ -86,6 +109,18 @@ void add_campaign_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--no-plots", o->no_plots, "do not draw the figures");
   cmd->add_option("--plot-script", o->plot_script, "the plotting script (plot_campaign.py)");
+  cmd->add_flag("--realtime", o->realtime,
+                "run on the real-time pair (wtsim-controller, next to this program), one run at "
+                "a time, each beside the offline bench's prediction");
+  cmd->add_option("--interface", o->interface, "--realtime: the CAN interface (e.g. vcan0)");
+  cmd->add_flag("--emulator", o->emulator,
+                "--realtime: a fresh wtsim-emulator per run, with the run's plant and fault keys "
+                "(else a real drive is on the bus)");
+  cmd->add_flag("--continue-after-trip", o->continue_after_trip,
+                "--realtime with a real drive: go on after a run that trips");
+  cmd->add_option("--settle-s", o->settle_s, "--realtime: the pause between runs")
+      ->check(CLI::Range(0.0, 600.0))
+      ->capture_default_str();
   cmd->callback([o] {
     const int rc = run(*o);
     if (rc != 0) throw CLI::RuntimeError(rc);

@@ -81,7 +81,10 @@ GroupSpec read_group(const MapReader& g, const std::string& file, bool matrix_al
     x.present = true;
     std::vector<std::string> outcomes;
     for (const sim::Outcome o : sim::kAllOutcomes) outcomes.emplace_back(sim::to_string(o));
-    x.outcome = *sim::parse_outcome(e->choice("outcome", outcomes));
+    x.outcome = *sim::parse_outcome(e->choice("outcome", outcomes, "completed"));
+    if (e->has("prediction_error_radps")) {
+      x.prediction_error_radps = e->number("prediction_error_radps", config::positive());
+    }
     std::vector<std::string> causes;
     for (const control::FaultCause c : control::kAllFaultCauses) {
       causes.emplace_back(control::to_string(c));
@@ -142,6 +145,17 @@ bool meets(const Expectation& e, const sim::Metrics& m, std::string* why) {
     if (at < e.fault_min_s || at > e.fault_max_s) {
       w = "fault at " + std::to_string(at) + " s, outside the expected window";
     }
+  }
+  if (why) *why = w;
+  return w.empty();
+}
+
+bool meets_prediction(const Expectation& e, const RunRecord& r, std::string* why) {
+  std::string w;
+  if (e.prediction_error_radps && r.realtime &&
+      !(r.realtime->prediction_rms_radps <= *e.prediction_error_radps)) {
+    w = "prediction error " + std::to_string(r.realtime->prediction_rms_radps) +
+        " rad/s RMS, above the expected " + std::to_string(*e.prediction_error_radps);
   }
   if (why) *why = w;
   return w.empty();
@@ -220,12 +234,16 @@ Campaign load_campaign(const std::string& path) {
       run.group = g.name;
       run.description = g.description;
       run.expect = g.expect;
-      for (const Setting& s : g.set) config::apply_override(d, s.key, s.value, s.origin, ov);
+      for (const Setting& s : g.set) {
+        config::apply_override(d, s.key, s.value, s.origin, ov);
+        run.overrides.emplace_back(s.key, show_value(s.value));
+      }
       std::string id = g.name;
       for (std::size_t k = 0; k < g.matrix.size(); ++k) {
         const Setting& s = g.matrix[k].second[idx[k]];
         config::apply_override(d, s.key, s.value, s.origin, ov);
         run.params.emplace_back(s.key, show_value(s.value));
+        run.overrides.emplace_back(s.key, show_value(s.value));
         const auto dot = s.key.rfind('.');
         id += "__" + (dot == std::string::npos ? s.key : s.key.substr(dot + 1)) + "=" +
               (s.value.IsScalar() ? s.value.Scalar() : "_" + std::to_string(idx[k]));

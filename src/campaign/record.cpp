@@ -86,6 +86,25 @@ void to_json(json& j, const RunRecord& r) {
   j["metrics"] = r.metrics;
   j["wall_s"] = r.wall_s;
   j["telemetry"] = r.telemetry;
+  if (!r.realtime) {
+    j["realtime"] = nullptr;
+    return;
+  }
+  const RunRecord::Realtime& t = *r.realtime;
+  j["realtime"] = {{"interface", t.interface},
+                   {"emulator", t.emulator},
+                   {"controller_exit", t.controller_exit},
+                   {"wakeup_p50_us", t.wakeup_p50_us},
+                   {"wakeup_p99_us", t.wakeup_p99_us},
+                   {"wakeup_max_us", t.wakeup_max_us},
+                   {"sync_to_command_p99_us", t.sync_to_command_p99_us},
+                   {"overruns", t.overruns},
+                   {"feedback_missing", t.feedback_missing},
+                   {"bus_errors", t.bus_errors},
+                   {"telemetry_dropped", t.telemetry_dropped},
+                   {"prediction_rms_radps", t.prediction_rms_radps},
+                   {"prediction_peak_radps", t.prediction_peak_radps},
+                   {"prediction_cycles", t.prediction_cycles}};
 }
 
 void from_json(const json& j, RunRecord& r) {
@@ -112,6 +131,25 @@ void from_json(const json& j, RunRecord& r) {
   r.metrics = j.at("metrics").get<sim::Metrics>();
   r.wall_s = j.at("wall_s").get<double>();
   r.telemetry = j.at("telemetry").get<std::string>();
+  r.realtime.reset();
+  if (j.contains("realtime") && !j.at("realtime").is_null()) {  // absent before it
+    const json& x = j.at("realtime");
+    RunRecord::Realtime& t = r.realtime.emplace();
+    t.interface = x.at("interface").get<std::string>();
+    t.emulator = x.at("emulator").get<bool>();
+    t.controller_exit = x.at("controller_exit").get<int>();
+    t.wakeup_p50_us = x.at("wakeup_p50_us").get<double>();
+    t.wakeup_p99_us = x.at("wakeup_p99_us").get<double>();
+    t.wakeup_max_us = x.at("wakeup_max_us").get<double>();
+    t.sync_to_command_p99_us = x.at("sync_to_command_p99_us").get<double>();
+    t.overruns = x.at("overruns").get<std::uint64_t>();
+    t.feedback_missing = x.at("feedback_missing").get<std::uint64_t>();
+    t.bus_errors = x.at("bus_errors").get<std::uint64_t>();
+    t.telemetry_dropped = x.at("telemetry_dropped").get<std::uint64_t>();
+    t.prediction_rms_radps = x.at("prediction_rms_radps").get<double>();
+    t.prediction_peak_radps = x.at("prediction_peak_radps").get<double>();
+    t.prediction_cycles = x.at("prediction_cycles").get<std::size_t>();
+  }
 }
 
 }  // namespace wtsim::campaign

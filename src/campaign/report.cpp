@@ -195,6 +195,47 @@ void design_table(std::ostringstream& os, const std::vector<RunRecord>& rows) {
   os << "\n";
 }
 
+bool has_realtime(const std::vector<RunRecord>& rows) {
+  return std::any_of(rows.begin(), rows.end(), [](const RunRecord& r) { return r.realtime; });
+}
+
+// The real-time runs: the loop's figures from wtsim-controller's summary, the prediction error
+// against the offline bench and whether it is within the campaign's tolerance.
+void realtime_table(std::ostream& os, const Campaign& c, const std::vector<RunRecord>& rows) {
+  if (!has_realtime(rows)) return;
+  std::map<std::string, const Run*> runs;
+  for (const Run& r : c.runs) runs[r.id] = &r;
+  os << "## On the real-time pair\n\n";
+  os << "Each run on wtsim-controller (and a fresh wtsim-emulator with --emulator), its metrics "
+        "computed from its telemetry as offline. Prediction error: the RMS and the peak of the "
+        "real speed minus the offline bench's for the same scenario, over the metrics window. "
+        "Wake-up latency and SYNC-to-command are the controller's; bus errors are send errors, "
+        "error frames, bus-off and receive overflows.\n\n";
+  os << "| run | interface | controller | wall (s) / duration (s) | wake-up p50 / p99 / max (µs) "
+        "| SYNC-to-command p99 (µs) | overruns | feedback missing | bus errors | prediction "
+        "error RMS / peak (rad/s) | within tolerance |\n";
+  os << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const RunRecord& r : rows) {
+    if (!r.realtime) continue;
+    const RunRecord::Realtime& t = *r.realtime;
+    const auto it = runs.find(r.id);
+    std::string within = "–";
+    if (it != runs.end() && it->second->expect.prediction_error_radps) {
+      within = meets_prediction(it->second->expect, r, nullptr)
+                   ? "yes (≤ " + fmt(*it->second->expect.prediction_error_radps) + ")"
+                   : "**no** (> " + fmt(*it->second->expect.prediction_error_radps) + ")";
+    }
+    os << "| " << r.id << " | " << t.interface << (t.emulator ? " (emulator)" : "") << " | "
+       << what_happened(r.metrics) << " | " << fmt(r.wall_s, 3) << " / " << fmt(r.duration_s, 3)
+       << " | " << fmt(t.wakeup_p50_us, 3) << " / " << fmt(t.wakeup_p99_us, 3) << " / "
+       << fmt(t.wakeup_max_us, 3) << " | " << fmt(t.sync_to_command_p99_us, 3) << " | "
+       << t.overruns << " | " << t.feedback_missing << " | " << t.bus_errors << " | "
+       << fmt(t.prediction_rms_radps) << " / " << fmt(t.prediction_peak_radps) << " | " << within
+       << " |\n";
+  }
+  os << "\n";
+}
+
 }  // namespace
 
 std::string summary_csv(const std::vector<RunRecord>& rows) {
@@ -208,7 +249,13 @@ std::string summary_csv(const std::vector<RunRecord>& rows) {
   }
   os << "input,duration_s,stable,diverged_at_s,outcome,fault,fault_at_s";
   for (const sim::DeviationField& f : sim::deviation_fields()) os << ',' << f.key;
-  os << ",wall_s\n";
+  os << ",wall_s";
+  const bool rt = has_realtime(rows);
+  if (rt) {
+    os << ",wakeup_p50_us,wakeup_p99_us,wakeup_max_us,sync_to_command_p99_us,overruns,"
+          "feedback_missing,bus_errors,prediction_rms_radps,prediction_peak_radps";
+  }
+  os << '\n';
   for (const RunRecord& r : rows) {
     const sim::Metrics& m = r.metrics;
     const bool faulted = m.fault != control::FaultCause::kNone;
@@ -248,7 +295,17 @@ std::string summary_csv(const std::vector<RunRecord>& rows) {
     for (const sim::DeviationField& f : sim::deviation_fields()) {
       os << ',' << (m.deviations ? csv_optional(f.get(*m.deviations)) : "");
     }
-    os << ',' << csv_number(r.wall_s) << '\n';
+    os << ',' << csv_number(r.wall_s);
+    if (rt && r.realtime) {
+      const RunRecord::Realtime& t = *r.realtime;
+      os << ',' << csv_number(t.wakeup_p50_us) << ',' << csv_number(t.wakeup_p99_us) << ','
+         << csv_number(t.wakeup_max_us) << ',' << csv_number(t.sync_to_command_p99_us) << ','
+         << t.overruns << ',' << t.feedback_missing << ',' << t.bus_errors << ','
+         << csv_number(t.prediction_rms_radps) << ',' << csv_number(t.prediction_peak_radps);
+    } else if (rt) {
+      os << ",,,,,,,,,";
+    }
+    os << '\n';
   }
   return os.str();
 }
@@ -266,6 +323,7 @@ std::string report_md(const Campaign& c, const std::vector<RunRecord>& rows, std
         "zero-phase low-pass. – marks a run with no score: one that tripped, diverged or "
         "stopped before its metrics window.\n\n";
   protection_table(os, c, rows);
+  realtime_table(os, c, rows);
   design_table(os, rows);
   std::map<std::string, std::vector<const RunRecord*>> by_group;
   std::vector<std::string> order;

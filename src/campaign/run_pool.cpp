@@ -99,12 +99,65 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
       }
     }
   };
-  std::vector<std::thread> pool;
-  for (int i = 0; i < std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(1, todo.size())));
-       ++i) {
-    pool.emplace_back(worker);
+  // The real-time pair: one bench, one run at a time, in order; the clean stop and a settle time
+  // between runs; a trip ends the campaign unless the group expects it (with the emulator) or
+  // --continue-after-trip says so (a real drive).
+  auto realtime = [&] {
+    const RealtimeOptions& ro = *o.realtime;
+    double done_s = 0.0, left_s = 0.0;
+    for (std::size_t i : todo) left_s += c.runs[i].scenario.duration_s;
+    for (std::size_t n = 0; n < todo.size() && !stop.load(); ++n) {
+      const Run& r = c.runs[todo[n]];
+      if (n > 0) std::this_thread::sleep_for(std::chrono::duration<double>(ro.settle_s));
+      const auto start = std::chrono::steady_clock::now();
+      std::optional<RunRecord> rec;
+      try {
+        rec = run_realtime(c, r, ro, (out / "runs" / r.id).string(), stop);
+      } catch (const std::exception& e) {
+        ++oc.failed;
+        std::fprintf(stderr, "run %s failed: %s\n", r.id.c_str(), e.what());
+        oc.stopped_early = true;
+        return;
+      }
+      if (!rec) return;  // stopped: not complete, resumed next time
+      // Written last: its presence (with a matching fingerprint) marks the run complete.
+      io::write_file_atomically(out / "runs" / r.id / "result.json", json(*rec).dump(2) + "\n");
+      ++oc.completed;
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      done_s += r.scenario.duration_s;
+      left_s -= r.scenario.duration_s;
+      if (o.progress) {
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::fprintf(stderr, "[%zu/%zu] %s  %.1f s of wall time for %.1f s  (about %.0f s left)\n",
+                     n + 1, todo.size(), r.id.c_str(), wall, r.scenario.duration_s,
+                     done_s > 0.0 ? elapsed / done_s * left_s : left_s);
+      }
+      if (rec->metrics.outcome != sim::Outcome::kCompleted) {
+        const bool expected = r.expect.present && meets(r.expect, rec->metrics, nullptr);
+        const bool go_on = ro.emulator ? expected : ro.continue_after_trip;
+        if (!go_on) {
+          std::fprintf(stderr, "run %s %s%s: the campaign stops here%s\n", r.id.c_str(),
+                       std::string(sim::to_string(rec->metrics.outcome)).c_str(),
+                       expected ? " as expected" : ", which its group does not expect",
+                       ro.emulator ? "" : " (a real drive: --continue-after-trip goes on)");
+          oc.stopped_early = true;
+          return;
+        }
+      }
+    }
+  };
+  if (o.realtime) {
+    realtime();
+  } else {
+    std::vector<std::thread> pool;
+    for (int i = 0;
+         i < std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(1, todo.size()))); ++i) {
+      pool.emplace_back(worker);
+    }
+    for (auto& t : pool) t.join();
   }
-  for (auto& t : pool) t.join();
   oc.interrupted = stop.load() && oc.completed + oc.failed < todo.size();
 
   // Summaries over every complete run of the campaign in out_dir (all shards).
@@ -112,7 +165,7 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
   for (const Run& r : c.runs) {
     if (auto rec = read_result(out / "runs" / r.id / "result.json", r)) {
       std::string why;
-      if (!meets(r.expect, rec->metrics, &why)) {
+      if (!meets(r.expect, rec->metrics, &why) || !meets_prediction(r.expect, *rec, &why)) {
         ++oc.unexpected;
         std::fprintf(stderr, "run %s does not behave as expected: %s\n", r.id.c_str(), why.c_str());
       }

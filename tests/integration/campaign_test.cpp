@@ -453,3 +453,42 @@ TEST_F(CampaignTest, AnUnmetExpectationFailsTheCampaign) {
 
 }  // namespace
 }  // namespace wtsim::campaign
+
+namespace wtsim::campaign {
+namespace {
+
+// wtsim campaign --realtime's refusals, each a one-line error before anything is written (no VM
+// needed: each comes before a program would be started).
+TEST(RealtimeCampaign, RefusalsAreOneLineAndWriteNothing) {
+  const fs::path out = fs::temp_directory_path() / "wtsim-rt-refusals";
+  fs::remove_all(out);
+  const std::string faults = std::string(WTSIM_SOURCE_DIR) + "/config/campaigns/faults.yaml";
+  struct Case {
+    std::vector<std::string> args;
+    std::string says;
+  };
+  const std::vector<Case> cases = {
+      {{"--realtime", "--interface", "lo", "--shard", "1/2"},
+       "--shard 1/2 with --realtime: one bench runs one test at a time"},
+      {{"--realtime", "--interface", "nosuch0"},
+       "--interface 'nosuch0': no such network interface"},
+      // lo exists: the run's emulator-only key is what is refused, named with the run.
+      {{"--realtime", "--interface", "lo"},
+       "run feedback-loss-1pct: emulator.faults.drop_feedback_fraction is only an emulator's to "
+       "honour"},
+      {{"--emulator"}, "--interface, --emulator and --continue-after-trip need --realtime"},
+      {{"--realtime"}, "--realtime needs --interface IFACE"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> argv = {WTSIM_BIN, "campaign", faults, "--out", out.string()};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    const auto r = test::run_process(argv);
+    EXPECT_EQ(r.exit_code, 2) << c.says;
+    EXPECT_THAT(r.err, HasSubstr(c.says));
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << c.says;
+  }
+}
+
+}  // namespace
+}  // namespace wtsim::campaign

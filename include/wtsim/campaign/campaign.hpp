@@ -27,6 +27,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <atomic>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <utility>
@@ -42,6 +43,8 @@ struct Expectation {
   sim::Outcome outcome = sim::Outcome::kCompleted;
   control::FaultCause fault = control::FaultCause::kNone;  // kNone: any
   double fault_min_s = -1e300, fault_max_s = 1e300;
+  // A real-time run's speed within this RMS of the offline bench's prediction (rad/s).
+  std::optional<double> prediction_error_radps;
 };
 
 // Whether a run's metrics meet e; why not in *why.
@@ -53,6 +56,9 @@ struct Run {
   std::string description;
   Expectation expect;
   std::vector<std::pair<std::string, std::string>> params;  // key path -> value, as written
+  // Every override of the base, the group's set and the matrix's, in order (flow YAML): what
+  // the real-time programs are given as --set key=value on the base scenario.
+  std::vector<std::pair<std::string, std::string>> overrides;
   config::Scenario scenario;
   std::string fingerprint;  // of the resolved scenario document: a changed run is redone
 };
@@ -87,8 +93,26 @@ struct RunRecord {
   sim::Metrics metrics;
   double wall_s = 0.0;
   std::string telemetry;  // relative to the campaign's output directory
+  // A run on the real-time pair (wtsim campaign --realtime): its loop's figures, from
+  // wtsim-controller's summary, and the prediction error against the offline bench.
+  struct Realtime {
+    std::string interface;
+    bool emulator = false;
+    int controller_exit = 0;
+    double wakeup_p50_us = 0.0, wakeup_p99_us = 0.0, wakeup_max_us = 0.0;
+    double sync_to_command_p99_us = 0.0;
+    std::uint64_t overruns = 0, feedback_missing = 0, bus_errors = 0, telemetry_dropped = 0;
+    // The RMS and the peak of (real speed - the offline bench's) over the metrics window.
+    double prediction_rms_radps = 0.0, prediction_peak_radps = 0.0;
+    std::size_t prediction_cycles = 0;
+  };
+  std::optional<Realtime> realtime;
 };
 RunRecord make_record(const Run& r, const sim::Metrics& m, double wall_s);
+// Whether a real-time run's prediction error meets e's prediction_error_radps (true without
+// one, or for an offline run); why not in *why.
+bool meets_prediction(const Expectation& e, const RunRecord& r, std::string* why);
+
 // The design a run compares: its tuning's mode (configured, identified, tracking; configured
 // without one), or "matched" for a configured design equal to the plant (delay and J_s).
 std::string design_label(const RunRecord& r);
@@ -114,9 +138,24 @@ std::vector<std::size_t> shard(std::size_t runs, int i, int n);
 // Parses "i/N"; throws std::invalid_argument with a clear message.
 std::pair<int, int> parse_shard(const std::string& s);
 
+// wtsim campaign --realtime: each run on the real-time programs, one at a time.
+struct RealtimeOptions {
+  std::string interface;
+  bool emulator = false;             // a fresh wtsim-emulator per run (else a real drive)
+  bool continue_after_trip = false;  // a real drive's campaign goes on after a trip
+  double settle_s = 2.0;             // between runs, after the clean stop
+  std::string program_dir;           // where wtsim-controller and wtsim-emulator are
+};
+
+// The refusals before anything starts (throws std::invalid_argument with a one-line message):
+// a run that sets a key only an emulator can honour (plant.*, emulator.faults.*) without
+// --emulator, naming the run and the key; an interface the kernel does not have.
+void check_realtime(const Campaign& c, const RealtimeOptions& o);
+
 struct Options {
   std::string out_dir;
-  int jobs = 0;  // 0: hardware concurrency
+  std::optional<RealtimeOptions> realtime;  // the real-time pair instead of the offline bench
+  int jobs = 0;                             // 0: hardware concurrency
   int shard_index = 1;
   int shard_count = 1;
   bool plots = true;
@@ -132,11 +171,22 @@ struct Outcome {
   std::size_t failed = 0;
   std::size_t unexpected = 0;  // complete runs that do not meet their expectation
   bool interrupted = false;
+  bool stopped_early = false;  // real time: a trip (or a failed run) ended the campaign
 };
 
 // Runs the shard's runs not yet complete in out_dir, then writes summary.csv, summary.json and
 // report.md over every complete run of the campaign found there, and the figures. stop is
 // polled between runs (SIGINT/SIGTERM).
 Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool>& stop);
+
+// One run on the real-time pair (wtsim campaign --realtime): wtsim-controller (and, with
+// --emulator, a fresh wtsim-emulator) on the base scenario with the run's overrides, its
+// telemetry and summary in dir; the metrics computed from the telemetry as offline
+// (sim::recorded_run), the loop's figures, and the prediction error against sim::run_offline of
+// the same scenario. nullopt when stop was raised during it (the controller was asked for its
+// clean stop: the run is not complete). Throws std::runtime_error when a program could not be
+// run or left no telemetry.
+std::optional<RunRecord> run_realtime(const Campaign& c, const Run& r, const RealtimeOptions& o,
+                                      const std::string& dir, const std::atomic<bool>& stop);
 
 }  // namespace wtsim::campaign

@@ -10,6 +10,8 @@ torque_sine runs: the acceleration deviation against the multiple per strategy (
 runs have tuning (compensation.design, an identification window): the deviation of each design
 over the matched design's, against the plant's lambda0, a panel per plant k0 (groups with tuning
 get no time plots: their runs differ in the plant, not only in the strategy and the multiple).
+For every group of real-time runs (wtsim campaign --realtime): each run's speed and acceleration
+beside the offline bench's prediction (GROUP_prediction.png).
 """
 import csv
 import json
@@ -147,6 +149,8 @@ def plot_design_ratio(name, runs, out):
     for r in runs:
         p = r["plant"]
         by_plant.setdefault((p["k0"], p["lambda"], p["inertia_kgm2"]), {}).setdefault(r["design"], r)
+    # A ratio needs the matched design's run of the same plant: none, no figure.
+    by_plant = {k: v for k, v in by_plant.items() if "matched" in v and len(v) > 1}
     k0s = sorted({k[0] for k in by_plant})
     if not k0s:
         return
@@ -192,6 +196,34 @@ def plot_design_ratio(name, runs, out):
     save(fig, out, f"{name}_deviation_ratio.png", rect=(0, 0.14, 1, 0.95))
 
 
+def plot_prediction_group(group, runs, root, out):
+    """Real-time runs: each run's speed and acceleration beside the offline bench's prediction
+    for the same scenario (predicted.csv next to its telemetry), a column per run."""
+    runs = [r for r in runs if r.get("realtime")]
+    if not runs:
+        return
+    fig, axes = plt.subplots(2, len(runs), figsize=(4.2 * len(runs), 6), squeeze=False)
+    for i, r in enumerate(runs):
+        real = read_telemetry(os.path.join(root, r["telemetry"]))
+        pred = read_telemetry(os.path.join(root, os.path.dirname(r["telemetry"]), "predicted.csv"))
+        for row, (key, label) in enumerate((("speed_radps", "speed (rad/s)"),
+                                            ("accel_radps2", "acceleration (rad/s²)"))):
+            ax = axes[row][i]
+            ax.plot(pred["time_s"], pred[key], color="0.6", lw=1.6, label="offline prediction")
+            ax.plot(real["time_s"], real[key], color="tab:blue", lw=0.9, label="real-time run")
+            if key == "speed_radps":
+                rt = r["realtime"]
+                ax.set_title(f"{r['id']}\nprediction error RMS {rt['prediction_rms_radps']:.3g}"
+                             f" rad/s", fontsize=8)
+            ax.set_ylabel(label)
+            ax.set_xlabel("t (s)")
+            ax.grid(alpha=0.3)
+        if i == 0:
+            axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"{group}: the real-time runs beside the offline bench's prediction")
+    save(fig, out, f"{group}_prediction.png", rect=(0, 0, 1, 0.95))
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: plot_campaign.py CAMPAIGN_OUTPUT_DIR")
@@ -207,7 +239,10 @@ def main():
     if tuned:
         plot_design_ratio(summary["campaign"], tuned, out)
     for g, runs in groups.items():
-        if any(r["metrics"].get("tuning") for r in runs):
+        plot_prediction_group(g, runs, root, out)
+        # Real-time runs have the prediction figure (their telemetry has no reference columns);
+        # runs with tuning the design ratio.
+        if any(r.get("realtime") or r["metrics"].get("tuning") for r in runs):
             continue
         if all(r["input"] == "torque_sine" for r in runs):
             plot_sine_group(g, runs, root, out)

@@ -63,6 +63,9 @@ def main(out):
         else:
             check(r["outcome"] == "completed", f"{r['id']} completed")
     check("does not behave" not in second, "every run behaves as the campaign expects")
+    for g in ("suppressor", "frozen-sensor"):
+        check((c / "figures" / f"{g}_prediction.png").exists(),
+              f"figures/{g}_prediction.png: the runs beside their prediction")
     if failures:
         print(f"{len(failures)} check(s) failed")
         return 1

@@ -24,4 +24,6 @@ fi
 "$root/vcan-setup/vm-run" --kernel "$kernel" --build "$build/src" --timeout 900 --out "$out" -- \
   "uname -v > \$WTSIM_OUT/uname; $(cat "$root/tests/e2e/campaign_in_vm.sh")"
 echo "kernel: $(cat "$out/uname")"
+# The figures on the host (the VM has no matplotlib): the real-time runs beside their prediction.
+/usr/bin/python3 "$root/tools/plot_campaign.py" "$out/c"
 /usr/bin/python3 "$root/tests/e2e/check_campaign.py" "$out"

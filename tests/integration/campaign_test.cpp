@@ -492,3 +492,21 @@ TEST(RealtimeCampaign, RefusalsAreOneLineAndWriteNothing) {
 
 }  // namespace
 }  // namespace wtsim::campaign
+
+namespace wtsim::campaign {
+namespace {
+
+// The shipped bench-acceptance campaign is for a real drive: no key only an emulator honours
+// (the faults campaign has them, and is refused without --emulator).
+TEST(RealtimeCampaign, BenchAcceptanceNeedsNoEmulator) {
+  const std::string dir = std::string(WTSIM_SOURCE_DIR) + "/config/campaigns/";
+  RealtimeOptions o;
+  o.interface = "lo";
+  EXPECT_NO_THROW(check_realtime(load_campaign(dir + "bench-acceptance.yaml"), o));
+  EXPECT_THROW(check_realtime(load_campaign(dir + "faults.yaml"), o), std::invalid_argument);
+  o.emulator = true;
+  EXPECT_NO_THROW(check_realtime(load_campaign(dir + "faults.yaml"), o));
+}
+
+}  // namespace
+}  // namespace wtsim::campaign

@@ -67,7 +67,15 @@ class Child {
     posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_path.c_str(),
                                      O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-    const int rc = posix_spawn(&pid_, program.c_str(), &fa, nullptr, argv.data(), environ);
+    // A process group of its own: a Ctrl-C at the terminal reaches the campaign alone, which
+    // asks the controller for its clean stop and only then stops the emulator (the emulated
+    // drives must outlive the controller's stop).
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    posix_spawnattr_setpgroup(&attr, 0);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+    const int rc = posix_spawn(&pid_, program.c_str(), &fa, &attr, argv.data(), environ);
+    posix_spawnattr_destroy(&attr);
     posix_spawn_file_actions_destroy(&fa);
     if (rc != 0) {
       throw std::runtime_error("cannot run " + program + ": " + std::strerror(rc));

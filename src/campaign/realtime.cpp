@@ -208,7 +208,7 @@ std::optional<RunRecord> run_realtime(const Campaign& c, const Run& r, const Rea
   m.frames_rejected = summary.value("frames_rejected", std::uint64_t{0});
   m.commands_refused = summary.value("drive_limited_cycles", std::uint64_t{0});
   RunRecord rec = make_record(r, m, wall);
-  RunRecord::Realtime& rt = rec.realtime.emplace();
+  RealtimeRecord& rt = rec.realtime.emplace();
   rt.interface = o.interface;
   rt.emulator = o.emulator;
   rt.controller_exit = rc;

@@ -90,7 +90,7 @@ void to_json(json& j, const RunRecord& r) {
     j["realtime"] = nullptr;
     return;
   }
-  const RunRecord::Realtime& t = *r.realtime;
+  const RealtimeRecord& t = *r.realtime;
   j["realtime"] = {{"interface", t.interface},
                    {"emulator", t.emulator},
                    {"controller_exit", t.controller_exit},
@@ -134,7 +134,7 @@ void from_json(const json& j, RunRecord& r) {
   r.realtime.reset();
   if (j.contains("realtime") && !j.at("realtime").is_null()) {  // absent before it
     const json& x = j.at("realtime");
-    RunRecord::Realtime& t = r.realtime.emplace();
+    RealtimeRecord& t = r.realtime.emplace();
     t.interface = x.at("interface").get<std::string>();
     t.emulator = x.at("emulator").get<bool>();
     t.controller_exit = x.at("controller_exit").get<int>();

@@ -217,7 +217,7 @@ void realtime_table(std::ostream& os, const Campaign& c, const std::vector<RunRe
   os << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const RunRecord& r : rows) {
     if (!r.realtime) continue;
-    const RunRecord::Realtime& t = *r.realtime;
+    const RealtimeRecord& t = *r.realtime;
     const auto it = runs.find(r.id);
     std::string within = "–";
     if (it != runs.end() && it->second->expect.prediction_error_radps) {
@@ -297,7 +297,7 @@ std::string summary_csv(const std::vector<RunRecord>& rows) {
     }
     os << ',' << csv_number(r.wall_s);
     if (rt && r.realtime) {
-      const RunRecord::Realtime& t = *r.realtime;
+      const RealtimeRecord& t = *r.realtime;
       os << ',' << csv_number(t.wakeup_p50_us) << ',' << csv_number(t.wakeup_p99_us) << ','
          << csv_number(t.wakeup_max_us) << ',' << csv_number(t.sync_to_command_p99_us) << ','
          << t.overruns << ',' << t.feedback_missing << ',' << t.bus_errors << ','

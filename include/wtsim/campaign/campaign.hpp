@@ -72,6 +72,20 @@ struct PlantRecord {
 };
 PlantRecord plant_record(const config::Scenario& s);
 
+// A run on the real-time pair (wtsim campaign --realtime): its loop's figures, from
+// wtsim-controller's summary, and the prediction error against the offline bench.
+struct RealtimeRecord {
+  std::string interface;
+  bool emulator = false;
+  int controller_exit = 0;
+  double wakeup_p50_us = 0.0, wakeup_p99_us = 0.0, wakeup_max_us = 0.0;
+  double sync_to_command_p99_us = 0.0;
+  std::uint64_t overruns = 0, feedback_missing = 0, bus_errors = 0, telemetry_dropped = 0;
+  // The RMS and the peak of (real speed - the offline bench's) over the metrics window.
+  double prediction_rms_radps = 0.0, prediction_peak_radps = 0.0;
+  std::size_t prediction_cycles = 0;
+};
+
 // A finished run as its result.json holds it: what ran, and its metrics. Its presence, with the
 // run's fingerprint, marks the run complete.
 struct RunRecord {
@@ -93,20 +107,7 @@ struct RunRecord {
   sim::Metrics metrics;
   double wall_s = 0.0;
   std::string telemetry;  // relative to the campaign's output directory
-  // A run on the real-time pair (wtsim campaign --realtime): its loop's figures, from
-  // wtsim-controller's summary, and the prediction error against the offline bench.
-  struct Realtime {
-    std::string interface;
-    bool emulator = false;
-    int controller_exit = 0;
-    double wakeup_p50_us = 0.0, wakeup_p99_us = 0.0, wakeup_max_us = 0.0;
-    double sync_to_command_p99_us = 0.0;
-    std::uint64_t overruns = 0, feedback_missing = 0, bus_errors = 0, telemetry_dropped = 0;
-    // The RMS and the peak of (real speed - the offline bench's) over the metrics window.
-    double prediction_rms_radps = 0.0, prediction_peak_radps = 0.0;
-    std::size_t prediction_cycles = 0;
-  };
-  std::optional<Realtime> realtime;
+  std::optional<RealtimeRecord> realtime;
 };
 RunRecord make_record(const Run& r, const sim::Metrics& m, double wall_s);
 // Whether a real-time run's prediction error meets e's prediction_error_radps (true without

@@ -204,6 +204,10 @@ std::optional<RunRecord> run_realtime(const Campaign& c, const Run& r, const Rea
     m.stopped_at_s = real.telemetry.records.empty() ? 0.0 : real.telemetry.records.back().time_s;
     m.stop_reason = "controller tripped: " + std::string(control::to_string(m.fault));
   }
+  // The design and the estimates, as the controller recorded them (the same codec as offline).
+  if (summary.contains("tuning") && summary.at("tuning").is_object()) {
+    m.tuning = summary.at("tuning").get<sim::Tuning>();
+  }
   m.feedback_late = summary.value("feedback_late", std::uint64_t{0});
   m.frames_rejected = summary.value("frames_rejected", std::uint64_t{0});
   m.commands_refused = summary.value("drive_limited_cycles", std::uint64_t{0});

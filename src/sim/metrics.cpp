@@ -206,6 +206,16 @@ void to_json(json& j, const Metrics& m) {
   j["tuning"] = m.tuning ? json(*m.tuning) : json(nullptr);
 }
 
+void from_json(const json& tj, Tuning& t) {
+  t.mode = tj.at("mode").get<std::string>();
+  t.configured = design_from_json(tj.at("configured"));
+  t.used = design_from_json(tj.at("used"));
+  t.redesigns = tj.at("redesigns").get<std::uint32_t>();
+  t.redesigned_at_s = tj.at("redesigned_at_s").get<std::vector<double>>();
+  t.estimate = estimate_from_json(tj.at("estimate"));
+  t.identification = estimate_from_json(tj.at("identification"));
+}
+
 void to_json(json& j, const Tuning& t) {
   j = {{"mode", t.mode},
        {"configured", design_json(t.configured)},
@@ -237,15 +247,7 @@ void from_json(const json& j, Metrics& m) {
   const json& c = j.at("counters");
   for (const CounterField& f : kCounterFields) m.*f.value = c.at(f.key).get<std::uint64_t>();
   if (j.contains("tuning") && !j.at("tuning").is_null()) {  // absent in results before it
-    const json& tj = j.at("tuning");
-    Tuning& t = m.tuning.emplace();
-    t.mode = tj.at("mode").get<std::string>();
-    t.configured = design_from_json(tj.at("configured"));
-    t.used = design_from_json(tj.at("used"));
-    t.redesigns = tj.at("redesigns").get<std::uint32_t>();
-    t.redesigned_at_s = tj.at("redesigned_at_s").get<std::vector<double>>();
-    t.estimate = estimate_from_json(tj.at("estimate"));
-    t.identification = estimate_from_json(tj.at("identification"));
+    m.tuning = j.at("tuning").get<Tuning>();
   }
   if (j.at("acc_dev_rms").is_null()) return;
   Deviations& d = m.deviations.emplace();

@@ -122,8 +122,9 @@ struct Metrics {
 void to_json(nlohmann::json& j, const Metrics& m);
 // The inverse; throws nlohmann::json::exception on a missing key or a wrong type.
 void from_json(const nlohmann::json& j, Metrics& m);
-// The tuning object alone (Metrics' "tuning"; wtsim-controller's summary).
+// The tuning object alone (Metrics' "tuning"; wtsim-controller's summary), and its inverse.
 void to_json(nlohmann::json& j, const Tuning& t);
+void from_json(const nlohmann::json& j, Tuning& t);
 
 // Zero-phase first-order low-pass (forward and backward) at cutoff_hz, sampled at dt.
 std::vector<double> zero_phase_lowpass(const std::vector<double>& x, double dt, double cutoff_hz);

@@ -22,6 +22,7 @@ extern "C" void on_stop_signal(int) {
 
 struct CampaignCmdOptions {
   std::string file;
+  std::vector<std::string> sets;
   std::string out;
   std::string shard = "1/1";
   int jobs = 0;
@@ -47,7 +48,7 @@ std::string default_plot_script() {
 }
 
 int run(const CampaignCmdOptions& o) {
-  const campaign::Campaign c = campaign::load_campaign(o.file);  // validates everything first
+  const campaign::Campaign c = campaign::load_campaign(o.file, o.sets);  // validates all first
   campaign::Options opt;
   opt.out_dir = o.out;
   opt.jobs = o.jobs;
@@ -103,6 +104,9 @@ void add_campaign_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("campaign", "Run a YAML campaign on the offline bench");
   cmd->add_option("campaign", o->file, "campaign YAML file")->required();
   cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_option("--set", o->sets,
+                  "override a key of the base scenario for every run, before the groups' own "
+                  "(repeatable), e.g. --set realtime.feedback_timeout_s=0.03");
   cmd->add_option("--shard", o->shard, "run only shard i of N (1-based), e.g. 2/4")
       ->capture_default_str();
   cmd->add_option("--jobs", o->jobs, "parallel runs (default: number of cores)")

@@ -187,7 +187,7 @@ std::vector<std::size_t> shard(std::size_t runs, int i, int n) {
   return out;
 }
 
-Campaign load_campaign(const std::string& path) {
+Campaign load_campaign(const std::string& path, const std::vector<std::string>& sets) {
   const YAML::Node root = config::load_yaml_file(path);
   const MapReader doc = MapReader::document(root, path);
   Campaign c;
@@ -213,7 +213,8 @@ Campaign load_campaign(const std::string& path) {
   doc.finish();
   if (groups.empty()) doc.fail("groups", "at least one group or run");
 
-  const YAML::Node base_root = config::load_yaml_file(c.base);
+  YAML::Node base_root = config::load_yaml_file(c.base);
+  const config::Overrides base_overridden = config::apply_overrides(base_root, sets);
   std::set<std::string> ids, group_names;
   for (const GroupSpec& g : groups) {
     if (!group_names.insert(g.name).second) {
@@ -229,8 +230,12 @@ Campaign load_campaign(const std::string& path) {
         rest /= g.matrix[k].second.size();
       }
       YAML::Node d = YAML::Clone(base_root);
-      config::Overrides ov;
+      config::Overrides ov = base_overridden;
       Run run;
+      for (const std::string& s : sets) {  // as given: key=value
+        const auto eq = s.find('=');
+        run.overrides.emplace_back(s.substr(0, eq), s.substr(eq + 1));
+      }
       run.group = g.name;
       run.description = g.description;
       run.expect = g.expect;

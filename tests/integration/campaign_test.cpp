@@ -510,3 +510,34 @@ TEST(RealtimeCampaign, BenchAcceptanceNeedsNoEmulator) {
 
 }  // namespace
 }  // namespace wtsim::campaign
+
+namespace wtsim::campaign {
+namespace {
+
+// --set on a campaign: the base for every run, before the groups' own keys; in the runs'
+// fingerprints (a changed setting redoes them) and in what the real-time programs are given.
+TEST(CampaignSets, ApplyToEveryRunBeforeTheGroups) {
+  const std::string file = std::string(WTSIM_SOURCE_DIR) + "/config/campaigns/faults.yaml";
+  const Campaign plain = load_campaign(file);
+  const Campaign set = load_campaign(file, {"realtime.feedback_timeout_s=0.03", "duration_s=7"});
+  ASSERT_EQ(plain.runs.size(), set.runs.size());
+  for (std::size_t i = 0; i < set.runs.size(); ++i) {
+    const campaign::Run& r = set.runs[i];
+    EXPECT_EQ(r.scenario.realtime.feedback_timeout_s, 0.03) << r.id;
+    // Every group of the faults campaign sets its own duration: the group's wins.
+    EXPECT_EQ(r.scenario.duration_s, plain.runs[i].scenario.duration_s) << r.id;
+    EXPECT_NE(r.fingerprint, plain.runs[i].fingerprint) << r.id;
+    ASSERT_GE(r.overrides.size(), 2u);
+    EXPECT_EQ(r.overrides[0],
+              (std::pair<std::string, std::string>{"realtime.feedback_timeout_s", "0.03"}));
+  }
+  try {
+    load_campaign(file, {"realtime.feedback_timeout_s=0.5"});  // beyond the period
+    FAIL() << "accepted a timeout beyond the period";
+  } catch (const config::ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("feedback_timeout_s"));
+  }
+}
+
+}  // namespace
+}  // namespace wtsim::campaign

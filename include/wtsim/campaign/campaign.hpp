@@ -132,7 +132,9 @@ struct Campaign {
 
 // Reads and validates the campaign and every run's scenario; throws config::ConfigError
 // (file:line:column: key ...) before anything is written.
-Campaign load_campaign(const std::string& path);
+// sets (--set key=value) apply to the base scenario before each group's overrides, for every
+// run (e.g. realtime.feedback_timeout_s for a bench); they are part of each run's fingerprint.
+Campaign load_campaign(const std::string& path, const std::vector<std::string>& sets = {});
 
 // Indices of runs in shard i of n (1-based i): those with index % n == i - 1.
 std::vector<std::size_t> shard(std::size_t runs, int i, int n);

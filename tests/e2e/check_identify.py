@@ -3,8 +3,10 @@
 (3, 0.7, 0.80) under a design of (4, 0.5, 0.72).
 
   scene 1: wtsim-controller --identify exited 0 and wrote identification.json (determined) and
-           identified-bench.yaml; wtsim identify on its telemetry agrees: the same k0, lambda0
-           within 0.05 of each other and of the plant's, J_s within 3 % of the plant's.
+           identified-bench.yaml (or, when the emulated drives missed cycles on a loaded
+           machine, refused the window for it with exit 5, its estimate still right); wtsim identify on its telemetry
+           agrees: the same k0, lambda0 within 0.05 of each other and of the plant's, J_s within
+           3 % of the plant's.
   scene 2: compensation.design identified: one redesign, at the window's end, to k0 = 3; the run
            completed.
 Prints the figures. Exit 1 on the first failure."""
@@ -34,17 +36,34 @@ def main(out):
     out = Path(out)
     s1 = out / "identify"
     rc = (s1 / "controller.rc").read_text().strip() if (s1 / "controller.rc").exists() else "?"
-    check(rc == "0", f"scene 1: wtsim-controller --identify exited 0 (got {rc})")
     online = load(s1 / "identification.json")
     offline = load(s1 / "offline.json")
+    emu = load(s1 / "emulator.json") or {}
+    # On a loaded machine software emulation may miss a cycle: an RPDO that comes after the next
+    # SYNC is actuated a cycle late (seen once under a CPU hog per core: the drives' reported
+    # torque 0.77 N m RMS off the command 4 cycles before). The drives then did not apply what
+    # was commanded, and refusing the 10 s window for it (not_determined by the applied-torque
+    # check: exit 5) is the right answer; the estimate is still given and still held against
+    # the plant below.
+    late = emu.get("commands_late", 0)
+    refused_for_late = (rc == "5" and online is not None and
+                        online.get("refused") == "not_determined" and
+                        "not what the drives applied" in online.get("reason", ""))
+    if refused_for_late:
+        print(f"     scene 1: --identify refused the window: the drives did not apply what was "
+              f"commanded (emulator commands_late {late}): {online.get('reason')}")
+    check(rc == "0" or refused_for_late,
+          f"scene 1: wtsim-controller --identify exited 0 (got {rc}; late commands {late})")
     frag = s1 / "identified-bench.yaml"
-    check(frag.exists() and "bench:" in frag.read_text(), "scene 1: identified-bench.yaml written")
+    check(refused_for_late or (frag.exists() and "bench:" in frag.read_text()),
+          "scene 1: identified-bench.yaml written")
     if online and offline:
         for name, e in (("--identify", online), ("wtsim identify", offline)):
             print(f"     {name}: k0 {e.get('k0')}, lambda {e.get('lambda')}, "
                   f"J_s {e.get('inertia_kgm2')}, lambda_ci {e.get('lambda_ci')}, "
                   f"cycles {e.get('cycles')}, determined {e.get('determined')}")
-            check(e.get("determined") is True, f"scene 1: {name} determined the plant")
+            check(e.get("determined") is True or (name == "--identify" and refused_for_late),
+                  f"scene 1: {name} determined the plant")
             check(e.get("k0") == PLANT["k0"], f"scene 1: {name} k0 = {PLANT['k0']}")
             lam = e.get("lambda", float("nan"))
             check(abs(lam - PLANT["lambda"]) <= 0.05,

@@ -192,7 +192,9 @@ void SelfTuning::observe(const ident::CycleSample& s) noexcept {
       break;
   }
   estimator_.add(s);
-  stats_.last = estimator_.estimate();
+  // Tracking decides every cycle from the latest estimate; identified only at the window's end
+  // (due() estimates then), so its cycles do not pay for an estimate each.
+  if (c_.mode == DesignMode::kTracking) stats_.last = estimator_.estimate();
 }
 
 }  // namespace wtsim::control

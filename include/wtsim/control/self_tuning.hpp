@@ -84,7 +84,7 @@ struct SelfTuningStats {
   bool identification_done = false;
   bool identification_applied = false;
   ident::RecursiveEstimate identification;
-  ident::RecursiveEstimate last;  // the estimator's latest
+  ident::RecursiveEstimate last;  // tracking: the estimator's latest
 };
 
 class SelfTuning {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/prbs.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/model/plant.hpp"
@@ -27,18 +28,7 @@ struct TruePlant {
   double period = 0.04;
 };
 
-// A PRBS-like command: mean +- amplitude, switching with probability 1/2 each cycle.
-std::vector<double> prbs(std::size_t n, double mean, double amplitude, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::bernoulli_distribution flip(0.5);
-  std::vector<double> u(n);
-  double level = 1.0;
-  for (double& x : u) {
-    if (flip(rng)) level = -level;
-    x = mean + amplitude * level;
-  }
-  return u;
-}
+using test::prbs;  // tests/support/prbs.hpp
 
 // The plant at the sampling instants, in closed form (the theory note's cycle, J omega' =
 // tau - b omega integrated exactly over the two pieces of each period), plus a white equation

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "../support/alloc_counter.hpp"
+#include "../support/prbs.hpp"
 #include "wtsim/ident/identify.hpp"
 
 namespace wtsim::ident {
@@ -39,18 +40,7 @@ struct TruePlant {
   Delay later;
 };
 
-// A PRBS-like command: mean +- amplitude, switching with probability 1/2 each cycle.
-std::vector<double> prbs(std::size_t n, double mean, double amplitude, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::bernoulli_distribution flip(0.5);
-  std::vector<double> u(n);
-  double level = 1.0;
-  for (double& x : u) {
-    if (flip(rng)) level = -level;
-    x = mean + amplitude * level;
-  }
-  return u;
-}
+using test::prbs;  // tests/support/prbs.hpp
 
 // The plant at the sampling instants in closed form (J omega' = tau - b omega integrated exactly
 // over the two pieces of each period: u_{k-k0-1} for lambda T, then u_{k-k0}), plus a white error

@@ -130,6 +130,11 @@ add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)
 set_tests_properties(vm_run_reports_status_and_times_out PROPERTIES LABELS e2e RUN_SERIAL TRUE
                      TIMEOUT 600)
+# vm-run --forward: busybox httpd in the VM answers the host's curl on 127.0.0.1:PORT.
+add_test(NAME vm_run_forwards_tcp_to_the_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_forward_test.sh ${CMAKE_BINARY_DIR}/src)
+set_tests_properties(vm_run_forwards_tcp_to_the_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE
+                     TIMEOUT 600)
 add_test(NAME systemd_units_verify
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/systemd_verify_test.sh ${CMAKE_BINARY_DIR}/src)
 # systemd notification for real: READY=1, WATCHDOG=1 while the loop counts and none once it

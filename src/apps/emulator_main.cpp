@@ -97,6 +97,8 @@ int run(const Options& o) {
   const auto step_ns = static_cast<std::int64_t>(std::llround(ec.substep_s * 1e9));
   const std::int64_t t0 = rt::monotonic_ns();
   bench::EmulatorNode node(core, drive, generator ? &*generator : nullptr, logged, t0, law);
+  node.epoch_at_first_cycle();  // the scenario's times (faults, delay change) from the master's t =
+                                // 0
   node.power_on(t0);
   const std::int64_t end =
       o.duration_s > 0.0 ? t0 + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
@@ -170,7 +172,10 @@ int run(const Options& o) {
   j["configured_delay_s"] = ec.delay_s;
   j["applied_delay_s"] = apps::histogram_json(d, 1.0);
   double error = delay_error(d, ec.delay_s);
-  if (ec.delay_change) {  // emulator time: seconds since the emulator started
+  j["epoch_after_start_s"] = node.epoch_found()
+                                 ? nlohmann::json(static_cast<double>(node.epoch_ns() - t0) * 1e-9)
+                                 : nlohmann::json(nullptr);
+  if (ec.delay_change) {  // the master's time: from its first cyclic SYNC
     j["delay_change_at_s"] = ec.delay_change->at_s;
     j["configured_delay_after_change_s"] = ec.delay_change->delay_s;
     j["applied_delay_after_change_s"] = apps::histogram_json(d_after, 1.0);

@@ -64,6 +64,17 @@ void EmulatorNode::flush(bool withhold_tpdos) noexcept {
 
 void EmulatorNode::on_sync(const can::Frame& f, std::int64_t now_ns) noexcept {
   ++stats_.syncs;
+  if (auto_epoch_ && epoch_ns_ == kNoEpoch) {
+    bool enabled = true;
+    for (std::size_t i = 0; i < count_; ++i) {
+      const Machine& m = machines_[i];
+      if (!m.local && m.device->drive_state() != canopen::DriveState::kOperationEnabled) {
+        enabled = false;
+      }
+    }
+    enabled_syncs_ = enabled ? enabled_syncs_ + 1 : 0;
+    if (enabled_syncs_ == 2) epoch_ns_ = now_ns;
+  }
   const double t = time_s(now_ns);
   // Before t = 0 (an offline start-up, before set_epoch()) the shaft waits for the run.
   const bool running = now_ns >= epoch_ns_;

@@ -85,6 +85,16 @@ class EmulatorNode {
   // The device time of the core's t = 0: SYNCs before it leave the shaft alone (it is sampled,
   // not advanced, and nothing is actuated on it).
   void set_epoch(std::int64_t epoch_ns) noexcept { epoch_ns_ = epoch_ns; }
+  // For a master elsewhere (wtsim-emulator): t = 0 is its first cyclic SYNC, as the offline
+  // bench's, found on the bus: the second SYNC with every commanded drive in Operation enabled
+  // (a drive enabled by the RPDO after SYNC n reports it in its TPDO at SYNC n + 1, which makes
+  // the master ready; its cycle, and t = 0, starts at the next SYNC). Until then the shaft waits.
+  void epoch_at_first_cycle() noexcept {
+    auto_epoch_ = true;
+    epoch_ns_ = kNoEpoch;
+  }
+  bool epoch_found() const noexcept { return epoch_ns_ != kNoEpoch; }
+  std::int64_t epoch_ns() const noexcept { return epoch_ns_; }
   double time_s(std::int64_t now_ns) const noexcept {
     return static_cast<double>(now_ns - epoch_ns_) * 1e-9;
   }
@@ -103,9 +113,12 @@ class EmulatorNode {
   void own_torques(std::int64_t now_ns) noexcept;
   void flush(bool withhold_tpdos) noexcept;
 
+  static constexpr std::int64_t kNoEpoch = INT64_MAX;
   emulator::EmulatorCore& core_;
   can::Transport& bus_;
   std::int64_t epoch_ns_;
+  bool auto_epoch_ = false;
+  int enabled_syncs_ = 0;  // SYNCs in a row with the commanded drives in Operation enabled
   GeneratorLaw law_;
   std::array<Machine, 2> machines_{};
   std::size_t count_ = 0;

@@ -41,6 +41,15 @@ if(WTSIM_BUILD_REALTIME)
   find_package(spdlog REQUIRED)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+  # The operator page (wtsim-controller --http, wtsim view): Debian's cpp-httplib, and dygraphs
+  # from libjs-dygraphs at its installed path, read when a server starts.
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  set(WTSIM_DYGRAPHS_DIR /usr/share/javascript/dygraphs CACHE PATH
+      "where libjs-dygraphs installs dygraph.min.js and dygraph.min.css")
+  if(NOT EXISTS ${WTSIM_DYGRAPHS_DIR}/dygraph.min.js)
+    message(WARNING "${WTSIM_DYGRAPHS_DIR}/dygraph.min.js not found: the operator page needs "
+                    "libjs-dygraphs at run time")
+  endif()
 endif()
 include(GNUInstallDirs)
 

@@ -122,6 +122,25 @@ target_link_libraries(wtsim_identify_io PUBLIC wtsim_config wtsim_ident wtsim_io
                       nlohmann_json::nlohmann_json)
 target_include_directories(wtsim_identify_io PUBLIC apps)
 
+# The operator page (with the real-time programs): the live feed beside the loop, the HTTP server
+# and the page, embedded from web/page.html into the build tree at configure time.
+if(WTSIM_BUILD_REALTIME)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS web/page.html)
+  file(READ web/page.html wtsim_page)
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/generated/page.cpp
+       "// Generated from src/web/page.html at configure time.\n"
+       "#include \"wtsim/web/server.hpp\"\n"
+       "std::string_view wtsim::web::page_html() {\n"
+       "  static constexpr char page[] = R\"wtsimpage(${wtsim_page})wtsimpage\";\n"
+       "  return {page, sizeof page - 1};\n}\n")
+  add_library(wtsim_web STATIC web/live.cpp web/recorded.cpp web/server.cpp
+              ${CMAKE_CURRENT_BINARY_DIR}/generated/page.cpp)
+  wtsim_layer(wtsim_web web)
+  target_compile_definitions(wtsim_web PRIVATE WTSIM_DYGRAPHS_DIR="${WTSIM_DYGRAPHS_DIR}")
+  target_link_libraries(wtsim_web PUBLIC wtsim_sim nlohmann_json::nlohmann_json
+                        PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+endif()
+
 add_executable(wtsim
   apps/wtsim_main.cpp
   apps/analyze_command.cpp
@@ -132,6 +151,11 @@ target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
 target_link_libraries(wtsim PRIVATE wtsim_campaign wtsim_identify_io wtsim_io CLI11::CLI11
                       nlohmann_json::nlohmann_json)
+if(WTSIM_BUILD_REALTIME)  # wtsim view: the operator page for recorded runs and campaigns
+  target_sources(wtsim PRIVATE apps/view_command.cpp)
+  target_compile_definitions(wtsim PRIVATE WTSIM_WITH_VIEW)
+  target_link_libraries(wtsim PRIVATE wtsim_web)
+endif()
 install(TARGETS wtsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(NOT WTSIM_BUILD_REALTIME)
@@ -152,7 +176,7 @@ target_include_directories(wtsim_sd_notify PUBLIC apps)
 
 add_executable(wtsim-controller apps/controller_main.cpp)
 target_link_libraries(wtsim-controller PRIVATE wtsim_rt_apps wtsim_sd_notify wtsim_socketcan
-                      wtsim_config wtsim_identify_io wtsim_io)
+                      wtsim_config wtsim_identify_io wtsim_io wtsim_web)
 add_executable(wtsim-emulator apps/emulator_main.cpp)
 target_link_libraries(wtsim-emulator PRIVATE wtsim_rt_apps wtsim_socketcan wtsim_config wtsim_io)
 install(TARGETS wtsim-controller wtsim-emulator RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

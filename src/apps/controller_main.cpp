@@ -33,6 +33,12 @@
 // loop, as `wtsim identify` would on the telemetry, into DIR/identification.json and
 // DIR/identified-bench.yaml. compensation.design identified or tracking redesign in the loop
 // (the core's self-tuning); the summary's "tuning" records the designs and the estimates.
+//
+// --http ADDR: the operator page (web::Server, read-only) on its own threads at normal priority,
+// started before the loop goes SCHED_FIFO. It is fed from the writer thread's copy of the
+// telemetry ring (web::LiveFeed: the references from the same wind, the running deviations) and
+// from web::LiveStatus, which the loop only stores atomics into. --http-linger-s keeps it
+// serving the final state for that long after the stop.
 
 #include <spdlog/spdlog.h>
 
@@ -49,6 +55,8 @@
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/io/atomic_file.hpp"
 #include "wtsim/rt/realtime.hpp"
+#include "wtsim/web/live.hpp"
+#include "wtsim/web/server.hpp"
 
 using namespace wtsim;
 
@@ -57,6 +65,8 @@ namespace {
 struct Options : apps::CommonOptions {
   std::string telemetry;
   std::string identify;
+  std::string http;
+  double http_linger_s = 0.0;
   bool reset_drive_fault = false;
 };
 
@@ -109,14 +119,42 @@ int run(const Options& o) {
   // The identification window's records (and the taps' history before it), for the estimate
   // after the run: collected on the writer thread, never in the loop.
   std::vector<control::ControlRecord> window;
+  const double window_from = excitation.start_s - (s.controller.tuning.k0_max + 2) * period;
   if (excitation.enabled()) {
-    const double from = excitation.start_s - (s.controller.tuning.k0_max + 2) * period;
-    window.reserve(static_cast<std::size_t>((excitation.end_s() - from) / period) + 8);
-    writer.on_record([&window, from, to = excitation.end_s()](const control::ControlRecord& r) {
-      if (r.time_s >= from - 1e-9 && r.time_s < to) window.push_back(r);
+    window.reserve(static_cast<std::size_t>((excitation.end_s() - window_from) / period) + 8);
+  }
+  // The operator page: the feed on the writer thread, the server on threads of its own.
+  web::LiveStatus live_status;
+  std::optional<web::LiveFeed> live;
+  std::optional<web::Server> server;
+  if (!o.http.empty()) {
+    web::ServerOptions so;
+    try {
+      so.address = web::parse_address(o.http);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(std::string("--http: ") + e.what());
+    }
+    live.emplace(s, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr, &live_status);
+    web::Site site;
+    site.status = [&live](std::string_view) { return live->status(); };
+    site.live = &*live;
+    server.emplace(so, site);
+  }
+  if (excitation.enabled() || live) {
+    writer.on_record([&, to = excitation.end_s()](const apps::RtRecord& r) {
+      if (excitation.enabled() && r.rec.time_s >= window_from - 1e-9 && r.rec.time_s < to) {
+        window.push_back(r.rec);
+      }
+      if (live) {
+        live->push({r.rec, r.wakeup_latency_us, r.sync_to_command_us, r.feedback_ok});
+      }
     });
   }
-  apps::install_stop_signals();  // before the writer thread starts: it inherits SIGPIPE ignored
+  apps::install_stop_signals();  // before the threads start: they inherit SIGPIPE ignored
+  if (server) {
+    server->start();  // normal priority: before enter_realtime
+    spdlog::info("wtsim-controller: the operator page at {}", server->url());
+  }
   writer.start();
 
   const rt::RtStatus rts =
@@ -149,6 +187,7 @@ int run(const Options& o) {
   while (!master.failed() && master.phase() < canopen::MasterPhase::kEnabling &&
          !apps::g_stop.load(std::memory_order_relaxed)) {
     node.pump(rt::monotonic_ns() + 1'000'000, clock);
+    live_status.publish_master(master);
   }
   rt::PeriodicTimer timer(period_ns);
   timer.start(rt::monotonic_ns() + period_ns);
@@ -161,6 +200,7 @@ int run(const Options& o) {
     node.receive(woke + timeout_ns, clock);
     node.finish_startup_cycle(rt::monotonic_ns());
     log_events();
+    live_status.publish_master(master);
   };
   while (!master.failed() && !master.ready() && !apps::g_stop.load(std::memory_order_relaxed)) {
     ++startup_cycles;
@@ -183,6 +223,7 @@ int run(const Options& o) {
   const bool run_cycles = master.ready();
   const std::int64_t t0 = timer.deadline();
   bool fault_logged = false;
+  if (run_cycles) live_status.state.store(web::RunState::kRunning, std::memory_order_relaxed);
   // ---- the cyclic loop: no allocation, no blocking locks, no file I/O, no formatting ----
   for (; run_cycles && cycle < cycles; ++cycle) {
     const std::int64_t latency = timer.wait();
@@ -204,6 +245,8 @@ int run(const Options& o) {
     r.compute_us = static_cast<double>(rt::monotonic_ns() - woke) * 1e-3;  // busy time
     writer.telemetry().try_push(r);
     cycles_done.store(cycle + 1, std::memory_order_relaxed);
+    live_status.publish_cycle(cycle + 1, timer.overruns(), core);
+    live_status.publish_master(master);
     log_events();
     if (!r.feedback_ok) {
       writer.events().try_push({apps::LogEvent::kFeedbackMissing, cycle,
@@ -246,10 +289,19 @@ int run(const Options& o) {
     }
   }
   const bool stopped_clean = master.stopped();
+  live_status.publish_master(master);
+  live_status.state.store(web::RunState::kStopped, std::memory_order_relaxed);
   if (!stopped_clean && master.failed() && exit_code != 4) {
     spdlog::error("wtsim-controller: stop: {}", canopen::describe(master.error()));
   }
   writer.stop();
+  if (live) live->close();
+  if (server && o.http_linger_s > 0.0) {  // the final state stays on the page a while
+    const timespec ts{static_cast<time_t>(o.http_linger_s),
+                      static_cast<long>((o.http_linger_s - std::floor(o.http_linger_s)) * 1e9)};
+    nanosleep(&ts, nullptr);
+  }
+  if (server) server->stop();
   const bench::ControllerNodeStats& ns = node.stats();
   const can::BusStats& bs = socket.stats();
   nlohmann::json j;
@@ -322,6 +374,18 @@ int run(const Options& o) {
   j["log_events_dropped"] = writer.events().dropped();
   j["locked_memory_kib"] = rt::locked_memory_kib();
   j["realtime"] = apps::realtime_json(rts);
+  if (server) {
+    const web::ServerStats hs = server->stats();
+    j["http"] = {{"address", server->url()},
+                 {"requests", hs.requests},
+                 {"refused_busy", hs.refused_busy},
+                 {"not_found", hs.not_found},
+                 {"streams_opened", hs.streams_opened},
+                 {"streams_dropped", hs.streams_dropped},
+                 {"bytes_streamed", hs.bytes_streamed}};
+  } else {
+    j["http"] = nullptr;
+  }
   // The identification window, estimated off the loop as wtsim identify would (the same
   // sim::identify_window as wtsim simulate); the design and the loop's estimates.
   std::optional<ident::Result> identified;
@@ -377,6 +441,11 @@ int main(int argc, char** argv) {
                  "compensated command) and write the estimate to DIR/identification.json and, "
                  "when determined, the design fragment to DIR/identified-bench.yaml (exit 5 "
                  "when refused)");
+  app.add_option("--http", o.http,
+                 "serve the operator page (read-only) on HOST:PORT, or PORT on 127.0.0.1");
+  app.add_option("--http-linger-s", o.http_linger_s,
+                 "with --http: keep serving the final state this long after the stop")
+      ->check(CLI::Range(0.0, 3600.0));
   app.add_flag("--reset-drive-fault", o.reset_drive_fault,
                "the explicit reset: a drive found in Fault at the start-up gets the fault-reset "
                "edge (controlword bit 7) and is walked on to Operation enabled");

@@ -141,7 +141,7 @@ void BackgroundWriter::drain() {
   char buf[512];
   bool wrote = false;
   while (telemetry_.try_pop(r)) {
-    if (record_) record_(r.rec);
+    if (record_) record_(r);
     if (!telemetry_file_) continue;
     int n = control::format_control_record(r.rec, buf, sizeof buf);
     n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.3f,%.3f,%.3f,%d\n",

@@ -89,9 +89,9 @@ class BackgroundWriter {
   // Called on the writer thread after every drain (about every 50 ms), e.g. the systemd
   // notifications; set before start().
   void on_tick(std::function<void()> f) { tick_ = std::move(f); }
-  // Called on the writer thread with every control record drained from the ring, in order (a
-  // record the ring dropped is missing); set before start().
-  void on_record(std::function<void(const control::ControlRecord&)> f) { record_ = std::move(f); }
+  // Called on the writer thread with every record drained from the ring, in order (a record the
+  // ring dropped is missing); set before start().
+  void on_record(std::function<void(const RtRecord&)> f) { record_ = std::move(f); }
   void start();
   // Drains every ring, flushes and closes the files.
   void stop();
@@ -109,7 +109,7 @@ class BackgroundWriter {
   rt::SpscRing<LoggedFrame> frames_;
   rt::SpscRing<LogEvent> events_;
   std::function<void()> tick_;
-  std::function<void(const control::ControlRecord&)> record_;
+  std::function<void(const RtRecord&)> record_;
   std::atomic<bool> running_{false};
   pthread_t thread_{};
   bool started_ = false;

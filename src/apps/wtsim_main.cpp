@@ -1,4 +1,5 @@
-// wtsim: the offline tool: analyze, simulate, campaign, identify.
+// wtsim: the offline tool: analyze, simulate, campaign, identify, and view (the operator page for
+// what was recorded; built with the real-time programs).
 
 #include <CLI/CLI.hpp>
 #include <exception>
@@ -8,6 +9,9 @@
 #include "campaign_command.hpp"
 #include "identify_command.hpp"
 #include "simulate_command.hpp"
+#ifdef WTSIM_WITH_VIEW
+#include "view_command.hpp"
+#endif
 #include "wtsim/sim/offline_bench.hpp"
 
 int main(int argc, char** argv) {
@@ -18,6 +22,9 @@ int main(int argc, char** argv) {
   wtsim::apps::add_simulate_command(app);
   wtsim::apps::add_campaign_command(app);
   wtsim::apps::add_identify_command(app);
+#ifdef WTSIM_WITH_VIEW
+  wtsim::apps::add_view_command(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

@@ -124,17 +124,7 @@ std::vector<std::string> scenario_args(const Campaign& c, const Run& r) {
 std::vector<control::ControlRecord> read_records(const fs::path& csv) {
   std::ifstream in(csv);
   if (!in) throw std::runtime_error(csv.string() + ": no telemetry (the controller left none)");
-  std::vector<control::ControlRecord> out;
-  std::string line;
-  std::getline(in, line);  // the header
-  for (std::size_t n = 2; std::getline(in, line); ++n) {
-    if (line.empty()) continue;
-    std::string error;
-    const auto rec = control::parse_control_record(line, &error);
-    if (!rec) throw std::runtime_error(csv.string() + ":" + std::to_string(n) + ": " + error);
-    out.push_back(*rec);
-  }
-  return out;
+  return sim::parse_telemetry_csv(in, csv.string()).records;
 }
 
 double get_or(const json& j, const char* a, const char* b, double fallback = 0.0) {
@@ -249,6 +239,8 @@ std::optional<RunRecord> run_realtime(const Campaign& c, const Run& r, const Rea
   rt.prediction_peak_radps = peak;
   // The overlay's data: the prediction's telemetry beside the real one.
   io::write_file_atomically(dir / "predicted.csv", sim::telemetry_csv(predicted.telemetry));
+  // The real run beside its references, in the offline format (what wtsim view shows).
+  io::write_file_atomically(dir / "recorded.csv", sim::telemetry_csv(real.telemetry));
   return rec;
 }
 

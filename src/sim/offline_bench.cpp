@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <istream>
 #include <limits>
 #include <optional>
 #include <utility>
@@ -523,6 +524,53 @@ std::string telemetry_csv(const Telemetry& t) {
     out.append(buf, static_cast<std::size_t>(n));
   }
   return out;
+}
+
+Telemetry parse_telemetry_csv(std::istream& in, const std::string& name) {
+  std::string line;
+  if (!std::getline(in, line)) throw std::runtime_error(name + ": empty, expected a header");
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  const std::string record_header = control::control_record_csv_header();
+  if (line.compare(0, record_header.size(), record_header) != 0) {
+    throw std::runtime_error(name + ":1: expected a telemetry header starting '" + record_header +
+                             "'");
+  }
+  std::string with_refs = telemetry_csv_header();
+  with_refs.pop_back();  // the newline
+  const bool refs = line == with_refs;
+  Telemetry t;
+  for (std::size_t n = 2; std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    std::string error;
+    const auto rec = control::parse_control_record(line, &error);
+    if (!rec) throw std::runtime_error(name + ":" + std::to_string(n) + ": " + error);
+    t.records.push_back(*rec);
+    if (!refs) continue;
+    // The four columns after the record's twelve.
+    std::size_t pos = 0;
+    for (int c = 0; c < 12 && pos != std::string::npos; ++c) pos = line.find(',', pos + (c > 0));
+    double v[4];
+    const char* p = pos == std::string::npos ? nullptr : line.c_str() + pos;
+    for (double& x : v) {
+      char* end = nullptr;
+      if (p == nullptr || *p != ',') {
+        throw std::runtime_error(name + ":" + std::to_string(n) +
+                                 ": expected the 4 reference columns after the record's");
+      }
+      x = std::strtod(p + 1, &end);
+      if (end == p + 1) {
+        throw std::runtime_error(name + ":" + std::to_string(n) +
+                                 ": a reference column is not a number");
+      }
+      p = end;
+    }
+    t.ref_speed.push_back(v[0]);
+    t.ref_accel.push_back(v[1]);
+    t.ref_aligned_speed.push_back(v[2]);
+    t.ref_aligned_accel.push_back(v[3]);
+  }
+  return t;
 }
 
 }  // namespace wtsim::sim

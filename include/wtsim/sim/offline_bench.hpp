@@ -16,6 +16,7 @@
 // are the inertia J_t fed the sampled Delta T_k through a hold without, and with, the delay d
 // (the latter is P/J_t, eq. 9).
 
+#include <iosfwd>
 #include <optional>
 #include <span>
 #include <string>
@@ -137,5 +138,11 @@ void keep_freed_memory_between_runs();
 // The offline telemetry CSV: the control record, then the references.
 std::string telemetry_csv_header();
 std::string telemetry_csv(const Telemetry& t);
+// The inverse, and the reader of wtsim-controller's --telemetry CSV too: the control record's
+// columns first (the header's, in order), then either the references (telemetry_csv_header's
+// names: the offline bench's, read into t's reference vectors) or other columns (the real-time
+// figures: ignored; the references are then empty). Throws std::runtime_error "name:line: ..."
+// on a header or a line it cannot read.
+Telemetry parse_telemetry_csv(std::istream& in, const std::string& name);
 
 }  // namespace wtsim::sim

@@ -4,6 +4,7 @@
 #   io   dsp -> model -> control, emulator ----------> bench -> sim -> config -> campaign -> apps
 #                model -> can (frames, transports) -> canopen -> bench
 #                         can -> socketcan (Linux)   canopen -> config (drive files)   rt
+#                                                            sim -> web (the operator page) -> apps
 #
 # (io, the atomic file writer, stands apart: campaign and apps use it. ident, the plant
 # identification, is on dsp only: control's self-tuning runs its recursive estimator, apps feed

@@ -125,6 +125,21 @@ set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEO
 add_test(NAME e2e_realtime_campaign_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_campaign_vm.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e_realtime_campaign_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+# The live operator page (wtsim-controller --http) on the real pair in the VM, from headless
+# chromium on the host through vm-run --forward: five clients, hostile ones, the trip on the page;
+# the loop's latency with and without the clients reported (run_live_page_vm.py).
+add_test(NAME e2e_live_page_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_live_page_vm.py ${CMAKE_BINARY_DIR}
+                 --out ${CMAKE_BINARY_DIR}/tests/artefacts/live-page)
+set_tests_properties(e2e_live_page_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 1200)
+# The headless chromium driver's own test, and wtsim view's pages in it (screenshots kept in
+# tests/artefacts of the build tree).
+add_test(NAME web_browser_driver COMMAND ${PROJECT_SOURCE_DIR}/tests/web/browser_selftest.py)
+add_test(NAME web_view_pages_in_chromium
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/web/view_test.py $<TARGET_FILE:wtsim> ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/tests/artefacts)
+set_tests_properties(web_browser_driver web_view_pages_in_chromium PROPERTIES LABELS web
+                     TIMEOUT 300)
 add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
 add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)

@@ -170,22 +170,24 @@ LiveFeed::LiveFeed(const sim::BenchConfig& s, const model::Turbine* turbine,
                {"period_s", period_},
                {"duration_s", s.duration_s},
                {"settle_s", settle_s_}};
-  refs_.reserve(scratch_, 1);
+  refs_.reserve(scratch_, 2);
 }
 
 void LiveFeed::push(const LiveSample& x) {
-  // The references first, outside the lock: only this thread touches refs_ and scratch_.
-  scratch_.ref_speed.clear();
-  scratch_.ref_accel.clear();
-  scratch_.ref_aligned_speed.clear();
-  scratch_.ref_aligned_accel.clear();
+  // The references first, outside the lock: only this thread touches refs_ and scratch_. The
+  // scratch keeps the last cycle's entry (References::add takes an empty one for the first
+  // cycle, whose acceleration is 0).
   refs_.add(x.rec, scratch_);
-  Point p{x.rec,
-          scratch_.ref_speed[0],
-          scratch_.ref_accel[0],
-          scratch_.ref_aligned_speed[0],
-          scratch_.ref_aligned_accel[0],
-          std::nullopt};
+  const Point p{x.rec,
+                scratch_.ref_speed.back(),
+                scratch_.ref_accel.back(),
+                scratch_.ref_aligned_speed.back(),
+                scratch_.ref_aligned_accel.back(),
+                std::nullopt};
+  for (auto* v : {&scratch_.ref_speed, &scratch_.ref_accel, &scratch_.ref_aligned_speed,
+                  &scratch_.ref_aligned_accel}) {
+    if (v->size() > 1) v->erase(v->begin());
+  }
   {
     std::lock_guard<std::mutex> lock(mu_);
     ring_[seq_ % ring_.size()] = p;

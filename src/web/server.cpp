@@ -214,7 +214,7 @@ void Server::Impl::routes() {
     }
   });
   http.set_exception_handler(
-      [](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+      [](const httplib::Request&, httplib::Response& res, const std::exception_ptr& ep) {
         res.status = 500;
         try {
           std::rethrow_exception(ep);

@@ -41,6 +41,11 @@ add_executable(wtsim_unit_tests
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
                       wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
+# The operator page's data (built with the real-time programs).
+if(TARGET wtsim_web)
+  target_sources(wtsim_unit_tests PRIVATE unit/web_live_test.cpp)
+  target_link_libraries(wtsim_unit_tests PRIVATE wtsim_web)
+endif()
 gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
 
 # The emulated drive's EDS as the device itself writes it (canopen::DriveDevice::write_eds): how
@@ -70,6 +75,13 @@ target_compile_definitions(wtsim_integration_tests PRIVATE
   WTSIM_BIN="$<TARGET_FILE:wtsim>" WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   WTSIM_PLANT_LOG_BIN="$<TARGET_FILE:wtsim_canopen_plant_log>")
 add_dependencies(wtsim_integration_tests wtsim wtsim_canopen_plant_log)
+# The operator page's server over real sockets (built with the real-time programs).
+if(TARGET wtsim_web)
+  target_sources(wtsim_integration_tests PRIVATE integration/web_server_test.cpp)
+  target_link_libraries(wtsim_integration_tests PRIVATE wtsim_web)
+  target_compile_definitions(wtsim_integration_tests PRIVATE
+                             WTSIM_DYGRAPHS_DIR="${WTSIM_DYGRAPHS_DIR}")
+endif()
 gtest_discover_tests(wtsim_integration_tests DISCOVERY_TIMEOUT 60)
 
 # clang-format applied to every C++ source: fails when a file is not formatted.

@@ -198,6 +198,12 @@ void Server::Impl::routes() {
   // An idle keep-alive connection holds a worker: let it go soon.
   http.set_keep_alive_timeout(1);
   http.set_payload_max_length(4096);
+  // cpp-httplib's default adds SO_REUSEPORT, which lets a second server bind a port this one
+  // listens on (the kernel then splits the connections): SO_REUSEADDR only.
+  http.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   http.set_pre_routing_handler([this](const httplib::Request&, httplib::Response& res) {
     ++requests;
     if (!t_overloaded) return httplib::Server::HandlerResponse::Unhandled;
@@ -207,7 +213,7 @@ void Server::Impl::routes() {
     return httplib::Server::HandlerResponse::Handled;
   });
   http.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
-    if (res.status == 404) ++not_found;
+    if (res.status == 404) ++not_found;  // every 404, the routes' own included
     if (res.body.empty()) {
       res.set_content(std::to_string(res.status) + ": " + req.method + " " + req.path + "\n",
                       "text/plain");
@@ -268,7 +274,6 @@ void Server::Impl::routes() {
     if (!inside || !fs::is_regular_file(p, ec)) {
       res.status = 404;
       res.set_content("404 not found: " + req.path + "\n", "text/plain");
-      ++not_found;
       return;
     }
     const fs::path root = fs::weakly_canonical(site.files, ec);
@@ -277,7 +282,6 @@ void Server::Impl::routes() {
     if (a != root.end()) {  // a symbolic link out of the directory
       res.status = 404;
       res.set_content("404 not found: " + req.path + "\n", "text/plain");
-      ++not_found;
       return;
     }
     res.set_content(read_asset(p), content_type(p));
@@ -303,7 +307,6 @@ void Server::Impl::stream(const httplib::Request&, httplib::Response& res) {
     res.status = 404;
     res.set_content("404 not found: no live run here (a recorded one: /api/series)\n",
                     "text/plain");
-    ++not_found;
     return;
   }
   if (streams.fetch_add(1) >= o.max_streams) {
@@ -400,6 +403,9 @@ void Server::start() {
 
 void Server::stop() {
   Impl& m = *impl_;
+  // cpp-httplib closes the bound socket only when listening: a server bound but never started
+  // listens for the moment, to let its port go.
+  if (!m.started && !m.stopping) start();
   {
     std::lock_guard<std::mutex> lock(m.stop_mu);
     m.stopping = true;

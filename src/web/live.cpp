@@ -56,26 +56,28 @@ void append_number(std::string& out, double v) {
   out.append(buf, static_cast<std::size_t>(n));
 }
 
-template <class F>
-void append_column(std::string& out, const char* key, std::span<const Point> points, F value) {
-  out += '"';
-  out += key;
-  out += "\":[";
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (i) out += ',';
-    const std::optional<double> v = value(points[i]);
-    if (v) {
-      append_number(out, *v);
-    } else {
-      out += "null";
-    }
-  }
-  out += ']';
-}
-
-std::optional<double> some(double v) {
-  return v;
-}
+// The series' numeric columns, in order: the one list series_json walks.
+struct Column {
+  const char* key;
+  std::optional<double> (*value)(const Point&);
+};
+constexpr Column kColumns[] = {
+    {"t", [](const Point& p) { return std::optional<double>(p.rec.time_s); }},
+    {"wind", [](const Point& p) { return std::optional<double>(p.rec.wind_mps); }},
+    {"speed", [](const Point& p) { return std::optional<double>(p.rec.speed_radps); }},
+    {"ref_speed", [](const Point& p) { return p.ref_speed; }},
+    {"ref_aligned_speed", [](const Point& p) { return p.ref_aligned_speed; }},
+    {"predicted_speed", [](const Point& p) { return p.predicted_speed; }},
+    {"accel", [](const Point& p) { return std::optional<double>(p.rec.accel_radps2); }},
+    {"ref_accel", [](const Point& p) { return p.ref_accel; }},
+    {"ref_aligned_accel", [](const Point& p) { return p.ref_aligned_accel; }},
+    {"drive_torque", [](const Point& p) { return std::optional<double>(p.rec.drive_torque_nm); }},
+    {"generator_torque",
+     [](const Point& p) { return std::optional<double>(p.rec.generator_torque_nm); }},
+    {"net_torque", [](const Point& p) { return std::optional<double>(p.rec.command_nm); }},
+    {"applied_torque",
+     [](const Point& p) { return std::optional<double>(p.rec.applied_torque_nm); }},
+};
 
 void add_bin(std::array<std::uint64_t, kLatencyEdgesUs.size()>& bins, double us) {
   std::size_t i = 0;
@@ -96,37 +98,22 @@ std::string series_json(std::span<const Point> points) {
   std::string out;
   out.reserve(64 + points.size() * 14 * 12);
   out += '{';
-  append_column(out, "t", points, [](const Point& p) { return some(p.rec.time_s); });
-  out += ',';
-  append_column(out, "wind", points, [](const Point& p) { return some(p.rec.wind_mps); });
-  out += ',';
-  append_column(out, "speed", points, [](const Point& p) { return some(p.rec.speed_radps); });
-  out += ',';
-  append_column(out, "ref_speed", points, [](const Point& p) { return p.ref_speed; });
-  out += ',';
-  append_column(out, "ref_aligned_speed", points,
-                [](const Point& p) { return p.ref_aligned_speed; });
-  out += ',';
-  append_column(out, "predicted_speed", points, [](const Point& p) { return p.predicted_speed; });
-  out += ',';
-  append_column(out, "accel", points, [](const Point& p) { return some(p.rec.accel_radps2); });
-  out += ',';
-  append_column(out, "ref_accel", points, [](const Point& p) { return p.ref_accel; });
-  out += ',';
-  append_column(out, "ref_aligned_accel", points,
-                [](const Point& p) { return p.ref_aligned_accel; });
-  out += ',';
-  append_column(out, "drive_torque", points,
-                [](const Point& p) { return some(p.rec.drive_torque_nm); });
-  out += ',';
-  append_column(out, "generator_torque", points,
-                [](const Point& p) { return some(p.rec.generator_torque_nm); });
-  out += ',';
-  append_column(out, "net_torque", points, [](const Point& p) { return some(p.rec.command_nm); });
-  out += ',';
-  append_column(out, "applied_torque", points,
-                [](const Point& p) { return some(p.rec.applied_torque_nm); });
-  out += ",\"fault\":[";
+  for (const Column& c : kColumns) {
+    out += '"';
+    out += c.key;
+    out += "\":[";
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (i) out += ',';
+      const std::optional<double> v = c.value(points[i]);
+      if (v) {
+        append_number(out, *v);
+      } else {
+        out += "null";
+      }
+    }
+    out += "],";
+  }
+  out += "\"fault\":[";
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (i) out += ',';
     const control::FaultCause f = points[i].rec.fault;

@@ -72,8 +72,7 @@ void EmulatorNode::on_sync(const can::Frame& f, std::int64_t now_ns) noexcept {
         enabled = false;
       }
     }
-    enabled_syncs_ = enabled ? enabled_syncs_ + 1 : 0;
-    if (enabled_syncs_ == 2) epoch_ns_ = now_ns;
+    if (enabled) epoch_ns_ = now_ns;
   }
   const double t = time_s(now_ns);
   // Before t = 0 (an offline start-up, before set_epoch()) the shaft waits for the run.

@@ -106,7 +106,8 @@ struct Rig {
   }
 
   // CanopenBus::start_up: power on, the master's start-up in 1 ms steps, then cycles until ready.
-  void start_up() {
+  // set_epoch false: the emulator's epoch is left to it (epoch_at_first_cycle).
+  void start_up(bool set_epoch = true) {
     now = 0;
     emulator->power_on(now);
     can::Frame f;
@@ -131,7 +132,7 @@ struct Rig {
     ASSERT_TRUE(master.ready()) << (master.failed() ? canopen::describe(master.error())
                                                     : std::string("no progress"));
     epoch = now + period_ns;
-    emulator->set_epoch(epoch);
+    if (set_epoch) emulator->set_epoch(epoch);
   }
 
   std::int64_t at(int k) const { return epoch + static_cast<std::int64_t>(k) * period_ns; }
@@ -207,6 +208,21 @@ std::int64_t last_heartbeat(const std::vector<Logged>& frames, std::uint8_t id) 
     if (l.f.id == 0x700u + id && l.f.len == 1) t = l.t;
   }
   return t;
+}
+
+// wtsim-emulator's t = 0, found on the bus, is the offline bench's: the master's first cyclic
+// SYNC, one period after it is ready (CanopenBus::start_up's epoch).
+TEST(BenchNodes, EpochFoundOnTheBusIsTheMastersFirstCycle) {
+  Rig r;
+  r.emulator->epoch_at_first_cycle();
+  r.start_up(false);
+  EXPECT_FALSE(r.emulator->epoch_found()) << "the start-up's SYNCs are before t = 0";
+  control::ControlRecord rec;
+  r.cycle(0, rec);
+  ASSERT_TRUE(r.emulator->epoch_found());
+  EXPECT_EQ(r.emulator->epoch_ns(), r.epoch);
+  r.cycle(1, rec);
+  EXPECT_EQ(r.emulator->epoch_ns(), r.epoch) << "found once";
 }
 
 // ---- (a) the delay ----

@@ -86,9 +86,11 @@ class EmulatorNode {
   // not advanced, and nothing is actuated on it).
   void set_epoch(std::int64_t epoch_ns) noexcept { epoch_ns_ = epoch_ns; }
   // For a master elsewhere (wtsim-emulator): t = 0 is its first cyclic SYNC, as the offline
-  // bench's, found on the bus: the second SYNC with every commanded drive in Operation enabled
-  // (a drive enabled by the RPDO after SYNC n reports it in its TPDO at SYNC n + 1, which makes
-  // the master ready; its cycle, and t = 0, starts at the next SYNC). Until then the shaft waits.
+  // bench's, found on the bus: the first SYNC that finds every commanded drive in Operation
+  // enabled, looked at before the SYNC is handled. (The enabling controlword of the RPDO after
+  // SYNC n is applied at SYNC n + 1, whose TPDO reports it; that makes the master ready, and its
+  // first cycle is SYNC n + 2, the first to find the drives enabled already.) Until then the
+  // shaft waits.
   void epoch_at_first_cycle() noexcept {
     auto_epoch_ = true;
     epoch_ns_ = kNoEpoch;
@@ -118,7 +120,6 @@ class EmulatorNode {
   can::Transport& bus_;
   std::int64_t epoch_ns_;
   bool auto_epoch_ = false;
-  int enabled_syncs_ = 0;  // SYNCs in a row with the commanded drives in Operation enabled
   GeneratorLaw law_;
   std::array<Machine, 2> machines_{};
   std::size_t count_ = 0;

@@ -67,6 +67,7 @@ struct Options : apps::CommonOptions {
   std::string identify;
   std::string http;
   double http_linger_s = 0.0;
+  double http_history_s = 60.0;
   bool reset_drive_fault = false;
 };
 
@@ -134,7 +135,8 @@ int run(const Options& o) {
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(std::string("--http: ") + e.what());
     }
-    live.emplace(s, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr, &live_status);
+    live.emplace(s, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr, &live_status,
+                 o.http_history_s);
     web::Site site;
     site.status = [&live](std::string_view) { return live->status(); };
     site.live = &*live;
@@ -443,6 +445,10 @@ int main(int argc, char** argv) {
                  "when refused)");
   app.add_option("--http", o.http,
                  "serve the operator page (read-only) on HOST:PORT, or PORT on 127.0.0.1");
+  app.add_option("--http-history-s", o.http_history_s,
+                 "with --http: the seconds the live charts keep (the feed's ring)")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 3600.0));
   app.add_option("--http-linger-s", o.http_linger_s,
                  "with --http: keep serving the final state this long after the stop")
       ->check(CLI::Range(0.0, 3600.0));

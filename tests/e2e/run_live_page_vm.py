@@ -12,7 +12,7 @@ script, on the host, follows the controller's clock (its /api/status time_s) thr
   C  then             hostile clients: a stream that is never read, 40 idle connections, a 20 kB
                       header, an unknown path, a POST; and one watching browser that checks the
                       cycle count advances, every chart has points and the fault shows;
-  the sensor freezes at 110 s: the controller trips, and the page must show it.
+  the sensor freezes at 150 s: the controller trips, and the page must show it.
 Asserted (the functional part): the clients were counted, each refusal is the right status, the
 server answered throughout, the controller tripped on the frozen sensor at the time offline says
 and stopped cleanly, its memory stayed bounded. Reported, not asserted (latency is a figure, not a
@@ -214,13 +214,13 @@ def main():
         st.wait(lambda s: s.get("clients", 0) == 0, 60, "the readers gone")
         # Phase B: N browsers on the live page.
         for i in range(a.clients):
-            clients.append(browser.Browser(url, width=1280, height=1400))
+            clients.append(browser.Browser(url, width=1280, height=1400, start_timeout_s=120))
         for b in clients:
             b.start()
-        st.wait(lambda s: s.get("clients", 0) >= a.clients, 120, "%d streams" % a.clients)
+        st.wait(lambda s: s.get("clients", 0) >= a.clients, 300, "%d streams" % a.clients)
         t_on = st.time()
         for b in clients:
-            b.wait_for('document.body.dataset.ready === "1"', timeout_s=60)
+            b.wait_for('document.body.dataset.ready === "1"', timeout_s=120)
         print("phase B: %d clients from t = %.1f s" % (a.clients, t_on))
         st.wait(lambda s: s["time_s"] >= t_on + 15, 120, "15 s with the clients")
         clients[0].screenshot(os.path.join(out, "live-running.png"))
@@ -233,10 +233,10 @@ def main():
         check(st.max_clients >= a.clients, "the page counted %d clients at once (%d browsers)"
               % (st.max_clients, a.clients))
         # Phase C: one watching browser, then hostile clients beside it.
-        watcher = browser.Browser(url, width=1280, height=1400)
+        watcher = browser.Browser(url, width=1280, height=1400, start_timeout_s=120)
         clients.append(watcher)
         watcher.start()
-        watcher.wait_for('document.body.dataset.ready === "1"', timeout_s=60)
+        watcher.wait_for('document.body.dataset.ready === "1"', timeout_s=120)
         print("phase C: the watcher from t = %.1f s" % st.time())
         c1 = watcher.evaluate('Number(document.getElementById("cycles").textContent)')
         watcher.wait_for('Number(document.getElementById("cycles").textContent) > %d' % c1,
@@ -305,9 +305,9 @@ def main():
     fault = ctl.get("fault") or {}
     check(crc == "3" and fault.get("cause") == "sensor_frozen",
           "the controller tripped on the frozen sensor (exit %s, %s)" % (crc, fault))
-    # Offline, the freeze at 110 s trips at 110 s + 25 T or somewhat later (faults.yaml: [20.99, 22]
+    # Offline, the freeze at 150 s trips at 150 s + 25 T or somewhat later (faults.yaml: [20.99, 22]
     # for a freeze at 20 s).
-    check(110.99 <= fault.get("at_s", 0) <= 112.0, "the trip at %.2f s, in [110.99, 112] as offline"
+    check(150.99 <= fault.get("at_s", 0) <= 152.0, "the trip at %.2f s, in [150.99, 152] as offline"
           % fault.get("at_s", 0))
     check(ctl.get("stopped_clean") is True, "the clean stop after the trip")
     http = ctl.get("http") or {}

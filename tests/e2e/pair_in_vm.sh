@@ -91,14 +91,15 @@ sleep 0.3
 kill $dump; kill -TERM $emu; wait $emu 2>/dev/null; wait $dump 2>/dev/null
 
 echo "== scene 4: vcan0 down for 0.1 s (ridden through), then for 3 s (both stop safe)"
-# A 400 ms RPDO watchdog and 1 s heartbeat consumers on both sides: the short outage plus the
+# An 800 ms RPDO watchdog and 1 s heartbeat consumers on both sides: the short outage plus the
 # time ip takes to start under software emulation (70 to 200 ms) plus a stall must not reach
-# them; the 3 s outage does.
+# them (a 400 ms watchdog was reached on the PREEMPT_RT kernel with a CPU hog per host core);
+# the 3 s outage does.
 for f in wtsim-emulated wtsim-emulated-generator; do
   sed 's/^consumer_heartbeat_ms: .*/consumer_heartbeat_ms: 1000/' config/drives/$f.yaml > /tmp/$f.yaml
 done
 link="--set can.drive_file=/tmp/wtsim-emulated.yaml --set can.generator_file=/tmp/wtsim-emulated-generator.yaml --set can.drive_consumer_ms=1000"
-wtsim-emulator --config $cfg --set emulator.watchdog_cycles=10 $link --interface vcan0 \
+wtsim-emulator --config $cfg --set emulator.watchdog_cycles=20 $link --interface vcan0 \
   --summary-json $o/link/emulator.json &
 emu=$!
 sleep 0.5

@@ -306,7 +306,10 @@ class Browser:
             (os.POSIX_SPAWN_DUP2, from_w, 4),
         ]
         try:
-            self.pid = os.posix_spawn(args[0], args, os.environ,
+            # TMPDIR: chromium's singleton directory (org.chromium.Chromium.*) goes into our
+            # temporary directory, which close() removes; a killed chromium leaves it behind.
+            env = dict(os.environ, TMPDIR=self._tmp)
+            self.pid = os.posix_spawn(args[0], args, env,
                                       file_actions=actions, setsid=True)
         except OSError as e:
             for fd in (to_r, to_w, from_r, from_w):

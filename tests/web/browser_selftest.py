@@ -150,6 +150,10 @@ def run(base):
         step(f"browser started in {b.start_seconds:.2f} s (pid {b.pid})")
         pid, tmp = b.pid, b._tmp
         check(b.alive(), "chromium is not alive after start")
+        # Its singleton directory is in our temporary directory (TMPDIR), so that close()
+        # removes it: with the system's TMPDIR every killed chromium left one in /tmp.
+        check(any(n.startswith("org.chromium.") for n in os.listdir(tmp)),
+              f"no org.chromium.* singleton directory in {tmp}: {os.listdir(tmp)}")
         first = b.wait_for("Number(document.getElementById('log').dataset.count) >= 1"
                            " && Number(document.getElementById('log').dataset.count)",
                            timeout_s=20)

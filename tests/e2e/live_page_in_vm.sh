@@ -11,11 +11,14 @@ slow="--set realtime.feedback_timeout_s=0.03"
 # The browsers run on the host beside the VM's software emulation and take CPU from it: the VM
 # stalls at times for a few hundred ms. This scene is about the page, not the bench's timing, so
 # the drives' RPDO watchdog and heartbeat consumer time, the master's consumer time of theirs and
-# the overrun limit are widened; the latency figures are reported as measured.
+# the overrun limit are widened; the latency figures are reported as measured. And the loop runs
+# at M = 2.5, the paper's other multiple: at M = 10 the compensation is 9 J_s times the measured
+# acceleration, and the speed's jump after a stall of the starved VM once held the torque at its
+# rate limit for 25 cycles (torque_saturated at 74.6 s, under a CPU hog per host core).
 for d in wtsim-emulated wtsim-emulated-generator; do
   sed 's/^consumer_heartbeat_ms:.*/consumer_heartbeat_ms: 3000/' config/drives/$d.yaml > /tmp/$d.yaml
 done
-wide="--set emulator.watchdog_cycles=75 --set can.drive_consumer_ms=3000
+wide="--set compensation.multiple=2.5 --set emulator.watchdog_cycles=75 --set can.drive_consumer_ms=3000
  --set realtime.max_consecutive_overruns=75 --set can.drive_file=/tmp/wtsim-emulated.yaml
  --set can.generator_file=/tmp/wtsim-emulated-generator.yaml"
 wtsim-emulator --config $cfg $slow $wide --set emulator.faults.freeze_speed_at_s=150 --interface vcan0 \

@@ -212,15 +212,16 @@ def main():
         check(all(r.bytes > 0 for r in readers), "every stream reader got data (%s bytes)"
               % [r.bytes for r in readers])
         st.wait(lambda s: s.get("clients", 0) == 0, 60, "the readers gone")
-        # Phase B: N browsers on the live page.
+        # Phase B: N browsers on the live page, started one after the other (N chromium starts
+        # at once on a loaded 2-core host starved the VM for seconds); the phase begins when
+        # all N are streaming.
         for i in range(a.clients):
-            clients.append(browser.Browser(url, width=1280, height=1400, start_timeout_s=120))
-        for b in clients:
+            b = browser.Browser(url, width=1280, height=1400, start_timeout_s=120)
+            clients.append(b)
             b.start()
-        st.wait(lambda s: s.get("clients", 0) >= a.clients, 300, "%d streams" % a.clients)
-        t_on = st.time()
-        for b in clients:
             b.wait_for('document.body.dataset.ready === "1"', timeout_s=120)
+        st.wait(lambda s: s.get("clients", 0) >= a.clients, 120, "%d streams" % a.clients)
+        t_on = st.time()
         print("phase B: %d clients from t = %.1f s" % (a.clients, t_on))
         st.wait(lambda s: s["time_s"] >= t_on + 15, 120, "15 s with the clients")
         clients[0].screenshot(os.path.join(out, "live-running.png"))
@@ -256,8 +257,16 @@ def main():
             s = socket.socket()
             s.connect(("127.0.0.1", port))
             idle.append(s)
-        code, _ = get(url + "api/status", timeout=30)
-        check(code in (200, 503), "with 40 idle connections open, /api/status answers (%s)" % code)
+        # Through qemu's user networking each connection is connected again inside the VM,
+        # where cpp-httplib's listen backlog is 5: a loaded host's VM takes its SYN retries
+        # (1, 3, 7, ... s) and one request can time out. The server must answer (200, or 503
+        # from a full queue) within two minutes, while the 40 stay open.
+        t_idle, code, tries = time.monotonic(), None, 0
+        while code is None and time.monotonic() - t_idle < 120:
+            code, _ = get(url + "api/status", timeout=30)
+            tries += 1
+        check(code in (200, 503), "with 40 idle connections open, /api/status answers (%s, "
+              "after %.1f s, %d request(s))" % (code, time.monotonic() - t_idle, tries))
         for s in idle:
             s.close()
         code = raw(port, b"GET /api/status HTTP/1.1\r\nHost: x\r\nX-Big: " + b"a" * 20000

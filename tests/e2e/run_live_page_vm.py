@@ -214,9 +214,11 @@ def main():
         st.wait(lambda s: s.get("clients", 0) == 0, 60, "the readers gone")
         # Phase B: N browsers on the live page, started one after the other (N chromium starts
         # at once on a loaded 2-core host starved the VM for seconds); the phase begins when
-        # all N are streaming.
+        # all N are streaming. The browsers stand for operators' machines elsewhere on the
+        # network: here they share the host's cores with the VM's software emulation of the
+        # loop's CPU, so they run under SCHED_IDLE and take what CPU the VM leaves.
         for i in range(a.clients):
-            b = browser.Browser(url, width=1280, height=1400, start_timeout_s=120)
+            b = browser.Browser(url, width=1280, height=1400, start_timeout_s=120, idle=True)
             clients.append(b)
             b.start()
             b.wait_for('document.body.dataset.ready === "1"', timeout_s=120)
@@ -234,7 +236,7 @@ def main():
         check(st.max_clients >= a.clients, "the page counted %d clients at once (%d browsers)"
               % (st.max_clients, a.clients))
         # Phase C: one watching browser, then hostile clients beside it.
-        watcher = browser.Browser(url, width=1280, height=1400, start_timeout_s=120)
+        watcher = browser.Browser(url, width=1280, height=1400, start_timeout_s=120, idle=True)
         clients.append(watcher)
         watcher.start()
         watcher.wait_for('document.body.dataset.ready === "1"', timeout_s=120)

@@ -184,8 +184,12 @@ class Browser:
     chromium's whole process group."""
 
     def __init__(self, url, width=1280, height=1600, *, start_timeout_s=30.0,
-                 chromium=None, extra_args=(), no_sandbox=None):
+                 chromium=None, extra_args=(), no_sandbox=None, idle=False):
         self.url = url
+        # idle: chromium and its children under SCHED_IDLE (util-linux chrt, which execs: same
+        # pid), so they get only the CPU nothing else wants. Not nice 19: chromium running as
+        # root sets its own UI and compositor threads to nice -8.
+        self.idle = bool(idle)
         self.width = int(width)
         self.height = int(height)
         self.start_timeout_s = float(start_timeout_s)
@@ -295,6 +299,8 @@ class Browser:
             args.append("--no-sandbox")
         args += self.extra_args
         args.append("about:blank")  # the test's url is opened after Runtime.enable
+        if self.idle:
+            args = [shutil.which("chrt") or "/usr/bin/chrt", "--idle", "0"] + args
         to_r, to_w = os.pipe()      # we write, chromium reads on fd 3
         from_r, from_w = os.pipe()  # chromium writes on fd 4, we read
         to_r, to_w, from_r, from_w = map(_high_fd, (to_r, to_w, from_r, from_w))

@@ -137,6 +137,20 @@ def gone(pid, tmp):
     return not browser._group_running(pid) and not os.path.exists(tmp)
 
 
+def _pgid(pid):
+    try:
+        return os.getpgid(pid)
+    except OSError:
+        return None
+
+
+def _policy(pid):
+    try:
+        return os.sched_getscheduler(pid)
+    except OSError:  # gone meanwhile
+        return None
+
+
 def count(b):
     return b.evaluate("Number(document.getElementById('log').dataset.count)")
 
@@ -225,10 +239,19 @@ def run(base):
         check("selftest-console-error 7" in text, f"console.error not reported: {errs}")
     step(f"throwing page reported: {[e.splitlines()[0] for e in errs]}")
 
-    # 3. An exception inside the with-block still kills chromium.
+    # 3. An exception inside the with-block still kills chromium; and idle=True runs chromium
+    # and every process it starts under SCHED_IDLE (the pid is chromium's: chrt execs it).
     try:
-        with browser.Browser(base + "/") as b:
+        with browser.Browser(base + "/", idle=True) as b:
             pid, tmp = b.pid, b._tmp
+            with open(f"/proc/{pid}/comm") as f:
+                comm = f.read().strip()
+            check(comm != "chrt", "the pid is chrt's, not chromium's")
+            group = [int(d) for d in os.listdir("/proc") if d.isdigit() and _pgid(int(d)) == pid]
+            pols = {q: _policy(q) for q in group}
+            check(len(group) >= 2 and all(v in (os.SCHED_IDLE, None) for v in pols.values())
+                  and pols[pid] == os.SCHED_IDLE,
+                  f"Browser(idle=True): not every process under SCHED_IDLE ({pols})")
             raise KeyError("deliberate")
     except KeyError:
         pass

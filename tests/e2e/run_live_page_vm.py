@@ -23,6 +23,7 @@ live-fault.png (the trip), in DIR.
 import argparse
 import csv
 import json
+import math
 import os
 import shutil
 import signal
@@ -289,6 +290,35 @@ def main():
         watcher.wait_for('document.getElementById("state").textContent === "stopped"',
                          timeout_s=120)
         watcher.screenshot(os.path.join(out, "live-fault.png"))
+        # Stopped, the status is final: the page's latency figures are /api/status's, and a
+        # percentile beyond the histogram's range shows as "> range" (it is only bounded by the
+        # max), not as a number.
+        code, body = get(url + "api/status")
+        lat = json.loads(body)["latency"] if code == 200 else {}
+
+        def js0(v):  # Number.toFixed(0): a tie goes up
+            return "%d" % math.floor(v + 0.5)
+
+        def shown(h, v):
+            return "> " + js0(h["range_us"]) if v > h["range_us"] else js0(v)
+
+        if lat:
+            w, s2c = lat["wakeup_us"], lat["sync_to_command_us"]
+            want = ["p50 %s · p99 %s · max %s" % (shown(w, w["p50"]), shown(w, w["p99"]),
+                                                  js0(w["max"])),
+                    "p99 %s µs" % shown(s2c, s2c["p99"])]
+            shown_js = ('[document.getElementById("latency-figures").textContent, '
+                        'document.getElementById("s2c-figures").textContent]')
+            try:  # the stream's last status may still be on its way
+                watcher.wait_for("JSON.stringify(%s) === %s" % (shown_js, json.dumps(
+                    json.dumps(want, ensure_ascii=False, separators=(",", ":")))), timeout_s=30)
+            except browser.WaitTimeout:
+                pass
+            got = watcher.evaluate(shown_js)
+            check(got == want, "the page's latency figures are the status's: %s (status: %s)"
+                  % (got, want))
+        else:
+            check(False, "/api/status after the stop (%s)" % code)
         errors = watcher.console_errors()
         check(not errors, "no JavaScript error on the live page (%s)" % errors)
         code, _ = get(url + "api/status")

@@ -427,6 +427,29 @@ TEST(WebLiveFeed, StatusCountsTheCyclesTheHeldFeedbackAndTheLatencies) {
   EXPECT_EQ(feed.status()["closed"], true);
 }
 
+TEST(WebLiveFeed, APercentileBeyondTheHistogramsRangeIsTheMaxAndSaysSo) {
+  const config::Scenario s = sine_scenario();
+  const double period = s.controller.design.period_s;
+  LiveFeed feed(s, nullptr, nullptr, nullptr, 2.0);
+  // 97 cycles at 100 µs, 3 overruns of 50, 60 and 70 ms: rank ceil(0.99 * 100) = 99 is the
+  // 60 ms one, above the 1 µs bins' 40 ms, where only the max (70 ms) bounds it.
+  for (std::uint64_t k = 1; k <= 100; ++k) {
+    LiveSample x = sample_at(k, period);
+    x.wakeup_latency_us = k <= 97 ? 100.0 : 50000.0 + 10000.0 * static_cast<double>(k - 98);
+    x.sync_to_command_us = 2000.0;
+    feed.push(x);
+  }
+  const json lat = feed.status()["latency"];
+  for (const char* h : {"wakeup_us", "sync_to_command_us"}) {
+    EXPECT_EQ(lat[h]["range_us"].get<double>(), 40000.0) << h;
+  }
+  EXPECT_EQ(lat["wakeup_us"]["p99"].get<double>(), lat["wakeup_us"]["max"].get<double>());
+  EXPECT_NEAR(lat["wakeup_us"]["max"].get<double>(), 70000.0, 1e-6);
+  EXPECT_GT(lat["wakeup_us"]["p99"].get<double>(), lat["wakeup_us"]["range_us"].get<double>());
+  EXPECT_NEAR(lat["wakeup_us"]["p50"].get<double>(), 100.0, 1.0 + 1e-6);  // within the range
+  EXPECT_LE(lat["sync_to_command_us"]["p99"].get<double>(), 2000.0 + 1e-6);
+}
+
 // --- LiveStatus ---------------------------------------------------------------------------------
 
 struct Controller {

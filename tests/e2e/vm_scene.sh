@@ -1,8 +1,8 @@
-# Sourced by the VM scene runners (run_identify_vm.sh, run_campaign_vm.sh,
-# run_third_party_vm.sh): vm_scene SCENE BUILD_DIR [--kernel stock|rt] [--out DIR] runs
-# tests/e2e/SCENE (busybox sh) inside vcan-setup/vm-run and leaves, for the runner's host-side
-# steps, root (the repository), build (BUILD_DIR) and out (DIR, or a temporary directory
-# removed on exit) set. With --kernel rt, uname -v must say PREEMPT_RT.
+# Sourced by the VM scene runners (run_identify_vm.sh, run_campaign_vm.sh, run_third_party_vm.sh,
+# run_faults_vm.sh): vm_scene SCENE BUILD_DIR [--kernel stock|rt] [--out DIR] runs tests/e2e/SCENE
+# (busybox sh) inside vcan-setup/vm-run and leaves, for the runner's host-side steps, root (the
+# repository), build (BUILD_DIR) and out (DIR, or a temporary directory removed on exit) set. With
+# --kernel rt, uname -v must say PREEMPT_RT. VM_SCENE_TIMEOUT: vm-run's --timeout in seconds (600).
 vm_scene() {
   local scene=$1 usage
   usage="usage: $(basename "$0") BUILD_DIR [--kernel stock|rt] [--out DIR]"
@@ -26,7 +26,7 @@ vm_scene() {
     out=$(mktemp -d /tmp/wtsim-vm-scene.XXXXXX)
     trap 'rm -rf "$out"' EXIT
   fi
-  "$root/vcan-setup/vm-run" --kernel "$kernel" --build "$build/src" --timeout 600 --out "$out" -- \
+  "$root/vcan-setup/vm-run" --kernel "$kernel" --build "$build/src" --timeout "${VM_SCENE_TIMEOUT:-600}" --out "$out" -- \
     "uname -v > \$WTSIM_OUT/uname; $(cat "$root/tests/e2e/$scene")"
   echo "kernel: $(cat "$out/uname")"
   if [ "$kernel" = rt ] && ! grep -q PREEMPT_RT "$out/uname"; then

@@ -85,14 +85,13 @@ void add_bin(std::array<std::uint64_t, kLatencyEdgesUs.size()>& bins, double us)
   ++bins[i];
 }
 
-// range_us: the top of the histogram's bins. A percentile whose rank lies above it is the max,
-// an upper bound (dsp::Histogram), which the page shows as "> range".
+// A percentile above range_us is the max, an upper bound, which the page shows as "> range".
 nlohmann::json percentiles(const dsp::Histogram& h) {
   return {{"p50", h.percentile(0.5) * 1e6},
           {"p99", h.percentile(0.99) * 1e6},
           {"max", h.max() * 1e6},
           {"count", h.count()},
-          {"range_us", h.bin_width() * static_cast<double>(h.counts().size() - 1) * 1e6}};
+          {"range_us", h.range() * 1e6}};
 }
 
 }  // namespace

@@ -29,6 +29,7 @@ TEST(Histogram, PercentilesAgainstSortedSamples) {
   EXPECT_EQ(h.max(), x.back());
   EXPECT_EQ(h.min(), x.front());
   EXPECT_EQ(h.count(), x.size());
+  EXPECT_DOUBLE_EQ(h.range(), 0.1);  // the bins' top
   // Values beyond the last bin still count, and the max is exact.
   h.record(5.0);
   EXPECT_EQ(h.max(), 5.0);

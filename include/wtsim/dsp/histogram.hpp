@@ -49,6 +49,8 @@ class Histogram {
     return max_;
   }
   double bin_width() const noexcept { return width_; }
+  // The top of the bins, bin_width * bins: a percentile whose rank lies above it is the max.
+  double range() const noexcept { return width_ * static_cast<double>(counts_.size() - 1); }
   const std::vector<std::uint64_t>& counts() const noexcept { return counts_; }
 
  private:

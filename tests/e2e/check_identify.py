@@ -4,8 +4,9 @@
 
   scene 1: wtsim-controller --identify exited 0 and wrote identification.json (determined) and
            identified-bench.yaml (or, when the emulated drives missed cycles on a loaded
-           machine, refused the window for it with exit 5, its estimate still right); wtsim identify on its telemetry
-           agrees: the same k0, lambda0 within 0.05 of each other and of the plant's, J_s within
+           machine, refused the window for it with exit 5, its estimate still right); wtsim
+           identify on its telemetry agrees (or refuses it for the same reason when --identify
+           did): the same k0, lambda0 within 0.05 of each other and of the plant's, J_s within
            3 % of the plant's.
   scene 2: compensation.design identified: one redesign, at the window's end, to k0 = 3; the run
            completed.
@@ -45,10 +46,15 @@ def main(out):
     # was commanded, and refusing the 10 s window for it (not_determined by the applied-torque
     # check: exit 5) is the right answer; the estimate is still given and still held against
     # the plant below.
+    # The same holds for wtsim identify on that run's telemetry (seen once: a loaded machine's
+    # two overruns, the reported torque 0.73 N m RMS off the command 4 cycles before).
     late = emu.get("commands_late", 0)
-    refused_for_late = (rc == "5" and online is not None and
-                        online.get("refused") == "not_determined" and
-                        "not what the drives applied" in online.get("reason", ""))
+
+    def not_applied(e):
+        return (e is not None and e.get("refused") == "not_determined" and
+                "not what the drives applied" in e.get("reason", ""))
+
+    refused_for_late = rc == "5" and not_applied(online)
     if refused_for_late:
         print(f"     scene 1: --identify refused the window: the drives did not apply what was "
               f"commanded (emulator commands_late {late}): {online.get('reason')}")
@@ -62,7 +68,7 @@ def main(out):
             print(f"     {name}: k0 {e.get('k0')}, lambda {e.get('lambda')}, "
                   f"J_s {e.get('inertia_kgm2')}, lambda_ci {e.get('lambda_ci')}, "
                   f"cycles {e.get('cycles')}, determined {e.get('determined')}")
-            check(e.get("determined") is True or (name == "--identify" and refused_for_late),
+            check(e.get("determined") is True or (refused_for_late and not_applied(e)),
                   f"scene 1: {name} determined the plant")
             check(e.get("k0") == PLANT["k0"], f"scene 1: {name} k0 = {PLANT['k0']}")
             lam = e.get("lambda", float("nan"))

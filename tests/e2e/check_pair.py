@@ -277,9 +277,22 @@ def main():
            f"link down: controller trips on the long outage (stopped by {c4['stopped_by']}, "
            f"{c4['feedback_missing']} feedback missing)")
     t4 = list(csv.DictReader(open(os.path.join(out, "link", "telemetry.csv"))))
-    ok_after_short = [r for r in t4 if 4.6 < float(r["time_s"]) < 7.5]
-    expect(ok_after_short and all(r["feedback_ok"] == "1" for r in ok_after_short),
-           "link down: the short outage is ridden through, feedback back afterwards")
+    # From 4.6 s (the short outage, at about 3 s, is over) to the long outage, found as the first
+    # run of more than 10 cycles without feedback (the short one is about 6): a loaded host
+    # starts it as early as 7.48 s, 4 s after the short one, so no fixed end of the window.
+    t_long, run = None, []
+    for r in t4:
+        if float(r["time_s"]) <= 4.6:
+            continue
+        run = [] if r["feedback_ok"] == "1" else run + [float(r["time_s"])]
+        if len(run) > 10:
+            t_long = run[0]
+            break
+    between = [r for r in t4 if 4.6 < float(r["time_s"]) < (t_long or 0)]
+    expect(t_long is not None and t_long - 4.6 >= 1.5
+           and all(r["feedback_ok"] == "1" for r in between),
+           "link down: the short outage is ridden through, feedback back afterwards "
+           f"(4.6 s to the long outage at {t_long} s)")
     expect(open(os.path.join(out, "link", "short_state")).read().strip() == "down",
            "link down: the short outage took vcan0 down")
     expect(c4["bus"]["down_events"] + c4["send_failures"] > 0, "link down: controller reported it")

@@ -17,6 +17,13 @@ endif()
 option(WTSIM_FUZZ "Build the libFuzzer targets (clang)" OFF)
 set(WTSIM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 
+# ccache, when it is installed: a rebuild after a small change, or a second build tree of the same
+# sources (CCACHE_BASEDIR set to their common parent), compiles only what changed.
+find_program(WTSIM_CCACHE ccache)
+if(WTSIM_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${WTSIM_CCACHE})
+endif()
+
 # Warnings are errors everywhere (CMAKE_COMPILE_WARNING_AS_ERROR is set by the presets
 # too; set here so a plain configure gets the same).
 set(CMAKE_COMPILE_WARNING_AS_ERROR ON)

@@ -23,7 +23,10 @@
 // as they are; a node-relative default as $NODEID+0x180. Not real-time code: it allocates.
 
 #include <cstdint>
+#include <optional>
+#include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "wtsim/canopen/object_dictionary.hpp"
@@ -53,5 +56,73 @@ struct EdsInfo {
 // (CiA 306's mandatory objects), a baud rate is not one of the standard's, or a name or string
 // default holds a line break.
 std::string write_eds(const ObjectDictionary& od, const EdsInfo& info);
+
+}  // namespace wtsim::canopen
+
+namespace wtsim::canopen {
+
+// ---- Reading an EDS (CiA 306 v1.3) ----
+//
+// The reader takes any CiA 306 EDS, not only wtsim's own: sections and keys are case-insensitive,
+// ';' starts a comment line, [DeviceInfo], [MandatoryObjects]/[OptionalObjects]/
+// [ManufacturerObjects] (SupportedObjects=N, 1=0x1000, ...) list the objects, each object is a
+// section [1018] with its sub-entries [1018sub0] ... (subindex in hex), and CompactSubObj=N
+// (CiA 306 §4.5.2.3) declares entries 1..N of an ARRAY from the object's own keys. Numbers are
+// decimal, 0x hexadecimal or 0 octal (CiA 306 §4.6.3); a DefaultValue may be $NODEID-relative
+// ("$NODEID+0x180", "0x180+$NODEID"). Not real-time code: it allocates and throws.
+
+// One entry as the EDS declares it.
+struct EdsEntry {
+  std::uint8_t subindex = 0;
+  std::string name;                 // ParameterName
+  std::uint16_t data_type = 0;      // the CiA 301 code as written (0x0007 UNSIGNED32, ...)
+  Access access = Access::kRo;      // AccessType
+  bool pdo_mapping = false;         // PDOMapping
+  std::string default_text;         // DefaultValue as written (trimmed; "" when absent)
+  bool node_id_relative = false;    // DefaultValue holds $NODEID
+  std::optional<std::int64_t> default_number;  // the integer default ($NODEID term excluded),
+                                               // for the integer and BOOLEAN types
+  std::optional<std::int64_t> low_limit, high_limit;  // LowLimit / HighLimit when given
+  int line = 0;                     // the line of its section, for messages
+};
+
+struct EdsObject {
+  std::uint16_t index = 0;
+  ObjectType type = ObjectType::kVar;
+  std::string name;
+  std::vector<EdsEntry> entries;  // sorted by subindex; a VAR has one, at subindex 0
+  int line = 0;
+};
+
+struct Eds {
+  std::string source;  // the file name given to the reader, for messages
+  EdsInfo info;        // [FileInfo] and [DeviceInfo] as read
+  unsigned nr_rxpdo = 0, nr_txpdo = 0;  // [DeviceInfo] NrOfRXPDO, NrOfTXPDO
+  std::vector<EdsObject> objects;       // sorted by index
+
+  const EdsObject* find(std::uint16_t index) const noexcept;
+  const EdsEntry* find(std::uint16_t index, std::uint8_t subindex) const noexcept;
+  // The integer default of an entry, with $NODEID taken as `node`; nullopt when the entry is
+  // missing or has no integer default.
+  std::optional<std::int64_t> default_integer(std::uint16_t index, std::uint8_t subindex,
+                                              std::uint8_t node) const noexcept;
+};
+
+// A malformed EDS: the message is "SOURCE:LINE: what was found, what was expected".
+struct EdsError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Throws EdsError. An object listed but without its section, a section without DataType (a VAR
+// or sub-entry) or ObjectType it cannot read, a subindex given twice, a number it cannot read:
+// each is an error naming the line.
+Eds read_eds(std::string_view text, const std::string& source);
+// read_eds of a file's contents; throws EdsError naming the path when it cannot be read.
+Eds load_eds(const std::string& path);
+
+// The entry as the object dictionary declares it, for building a dictionary from an EDS:
+// nullopt for a data type the dictionary cannot hold (it holds CiA 301's BOOLEAN, INTEGER8..32,
+// UNSIGNED8..32, REAL32, VISIBLE_STRING and DOMAIN; OCTET_STRING is held as DOMAIN).
+std::optional<EntrySpec> entry_spec(const EdsEntry& e);
 
 }  // namespace wtsim::canopen

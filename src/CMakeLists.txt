@@ -61,13 +61,14 @@ wtsim_layer(wtsim_can can)
 target_link_libraries(wtsim_can INTERFACE wtsim_model)
 
 # CANopen (CiA 301) and the CiA 402 drive profile: pure codecs, the object dictionary, SDO
-# server and client, PDOs, the EDS writer and the state machines (no clock, socket or thread). It
+# server and client, PDOs, the EDS writer and reader and the state machines (no clock, socket or thread). It
 # uses the can layer for can::Frame only.
 add_library(wtsim_canopen STATIC
   canopen/object_dictionary.cpp
   canopen/sdo.cpp
   canopen/pdo.cpp
   canopen/eds.cpp
+  canopen/eds_reader.cpp
   canopen/nmt.cpp
   canopen/heartbeat.cpp
   canopen/emcy.cpp

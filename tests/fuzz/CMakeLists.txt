@@ -1,7 +1,7 @@
 # libFuzzer targets (the `fuzz` preset: clang, AddressSanitizer + UBSan). Each ctest runs one
 # target for WTSIM_FUZZ_SECONDS over a scratch copy of its committed corpus (tests/fuzz/corpus/).
 set(WTSIM_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz target runs in the test suite")
-foreach(target canopen scenario openfast rosco)
+foreach(target canopen scenario openfast rosco eds)
   add_executable(fuzz_${target} ${target}_fuzz.cpp)
   target_link_libraries(fuzz_${target} PRIVATE wtsim_config)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)

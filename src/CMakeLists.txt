@@ -74,6 +74,7 @@ add_library(wtsim_canopen STATIC
   canopen/drive402.cpp
   canopen/drive_device.cpp
   canopen/master.cpp
+  canopen/speed_loop.cpp
 )
 wtsim_layer(wtsim_canopen canopen)
 target_link_libraries(wtsim_canopen PUBLIC wtsim_can)

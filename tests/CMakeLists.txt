@@ -32,6 +32,7 @@ add_executable(wtsim_unit_tests
   unit/canopen_drive_device_test.cpp
   unit/canopen_master_test.cpp
   unit/canopen_published_eds_test.cpp
+  unit/canopen_speed_loop_test.cpp
   unit/drive_file_test.cpp
   unit/identify_test.cpp
   unit/recursive_identify_test.cpp

@@ -71,12 +71,16 @@
 //   Anti-windup: conditional integration (clamping). The integrator does not take e_{k−1} when
 //   the previous output was limited and e_{k−1} pushed it further into the limit
 //   (u_{k−1} > T_max with e_{k−1} > 0, or u_{k−1} < −T_max with e_{k−1} < 0), and it is held
-//   within ±T_max (alone it never asks for more than the drive may give). After a long
-//   saturation from rest the integrator has stayed where it was, and the loop leaves the limit
-//   at e = T_max/Kp as a linear loop would from that error: at ζ = 1 on a rigid shaft the
-//   overshoot is then (T_max/Kp)·e^{−2}, the overshoot of the largest step that does not
-//   saturate, whatever the size of the step. limited() (statusword bit 11, internal limit
-//   active) is true while |u| > T_max.
+//   within ±T_max (alone it never asks for more than the drive may give). That clamp is a
+//   safeguard: while |I_{k−1}| ≤ T_max, a u_{k−1} beyond the limit has e_{k−1} on its side (it
+//   is not integrated), and one within it gives I_k = I_{k−1} + Ki·dt·e_{k−1} between I_{k−1}
+//   and u_{k−1} = I_{k−1} + Kp·e_{k−1} as long as Ki·dt ≤ Kp (ω_c·dt ≤ 2ζ, implied by the safe
+//   bound): |I| ≤ T_max holds by itself, and the clamp acts only after set_torque_limit() lowers
+//   the limit (and in reset()). After a long saturation from rest the integrator has stayed
+//   where it was, and the loop leaves the limit at e = T_max/Kp as a linear loop would from that
+//   error: at ζ = 1 on a rigid shaft the overshoot is then (T_max/Kp)·e^{−2}, the overshoot of
+//   the largest step that does not saturate, whatever the size of the step. limited()
+//   (statusword bit 11, internal limit active) is true while |u| > T_max.
 //
 //   reset(ω, T) is bumpless: the integrator is preset to T (clamped to ±T_max) and the held
 //   error to 0, so the next step outputs exactly T when its error is 0. A step with a non-finite

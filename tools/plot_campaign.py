@@ -213,8 +213,10 @@ def plot_prediction_group(group, runs, root, out):
             ax.plot(real["time_s"], real[key], color="tab:blue", lw=0.9, label="real-time run")
             if key == "speed_radps":
                 rt = r["realtime"]
-                ax.set_title(f"{r['id']}\nprediction error RMS {rt['prediction_rms_radps']:.3g}"
-                             f" rad/s", fontsize=8)
+                p = rt.get("prediction_rms_radps")
+                what = (f"prediction error RMS {p:.3g} rad/s" if p is not None
+                        else f"no prediction: {rt.get('prediction_missing', '')}")
+                ax.set_title(f"{r['id']}\n{what}", fontsize=8)
             ax.set_ylabel(label)
             ax.set_xlabel("t (s)")
             ax.grid(alpha=0.3)

@@ -152,10 +152,14 @@ bool meets(const Expectation& e, const sim::Metrics& m, std::string* why) {
 
 bool meets_prediction(const Expectation& e, const RunRecord& r, std::string* why) {
   std::string w;
-  if (e.prediction_error_radps && r.realtime &&
-      !(r.realtime->prediction_rms_radps <= *e.prediction_error_radps)) {
-    w = "prediction error " + std::to_string(r.realtime->prediction_rms_radps) +
-        " rad/s RMS, above the expected " + std::to_string(*e.prediction_error_radps);
+  if (e.prediction_error_radps && r.realtime) {
+    const RealtimeRecord& t = *r.realtime;
+    if (!t.prediction_rms_radps) {
+      w = "no prediction error (" + t.prediction_missing + ")";
+    } else if (!(*t.prediction_rms_radps <= *e.prediction_error_radps)) {
+      w = "prediction error " + std::to_string(*t.prediction_rms_radps) +
+          " rad/s RMS, above the expected " + std::to_string(*e.prediction_error_radps);
+    }
   }
   if (why) *why = w;
   return w.empty();

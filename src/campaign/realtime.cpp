@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -221,7 +222,13 @@ std::optional<RunRecord> run_realtime(const Campaign& c, const Run& r, const Rea
   }
   // The prediction: the offline bench on the same scenario, cycle by cycle over the metrics
   // window (the cycle index from the record's time: a record the ring dropped is skipped).
-  const sim::RunResult predicted = sim::run_offline(r.scenario);
+  // A prediction that cannot be computed is missing, with its reason; the run itself stands.
+  sim::RunResult predicted;
+  try {
+    predicted = sim::run_offline(r.scenario);
+  } catch (const std::exception& e) {
+    rt.prediction_missing = std::string("the offline bench could not run it: ") + e.what();
+  }
   const double period = r.scenario.controller.design.period_s;
   const std::size_t from = sim::metrics_settle_samples(r.scenario);
   double sum = 0.0, peak = 0.0;
@@ -235,8 +242,15 @@ std::optional<RunRecord> run_realtime(const Campaign& c, const Run& r, const Rea
     ++n;
   }
   rt.prediction_cycles = n;
-  rt.prediction_rms_radps = n > 0 ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
-  rt.prediction_peak_radps = peak;
+  if (n > 0) {
+    rt.prediction_rms_radps = std::sqrt(sum / static_cast<double>(n));
+    rt.prediction_peak_radps = peak;
+  } else if (rt.prediction_missing.empty()) {
+    rt.prediction_missing = "no cycle of the real run in the metrics window";
+  }
+  for (const std::string& w : predicted.warnings) {
+    std::fprintf(stderr, "run %s: prediction: %s\n", r.id.c_str(), w.c_str());
+  }
   // The overlay's data: the prediction's telemetry beside the real one.
   io::write_file_atomically(dir / "predicted.csv", sim::telemetry_csv(predicted.telemetry));
   // The real run beside its references, in the offline format (what wtsim view shows).

@@ -10,6 +10,12 @@ namespace wtsim::campaign {
 
 using nlohmann::json;
 
+namespace {
+json optional_json(const std::optional<double>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+}  // namespace
+
 PlantRecord plant_record(const config::Scenario& s) {
   // The emulator holds the delay as (k0 + lambda0) T, lambda0 in [0, 1): split back, a quotient
   // a rounding error below an integer counting as that integer.
@@ -102,9 +108,10 @@ void to_json(json& j, const RunRecord& r) {
                    {"feedback_missing", t.feedback_missing},
                    {"bus_errors", t.bus_errors},
                    {"telemetry_dropped", t.telemetry_dropped},
-                   {"prediction_rms_radps", t.prediction_rms_radps},
-                   {"prediction_peak_radps", t.prediction_peak_radps},
-                   {"prediction_cycles", t.prediction_cycles}};
+                   {"prediction_rms_radps", optional_json(t.prediction_rms_radps)},
+                   {"prediction_peak_radps", optional_json(t.prediction_peak_radps)},
+                   {"prediction_cycles", t.prediction_cycles},
+                   {"prediction_missing", t.prediction_missing}};
 }
 
 void from_json(const json& j, RunRecord& r) {
@@ -146,9 +153,14 @@ void from_json(const json& j, RunRecord& r) {
     t.feedback_missing = x.at("feedback_missing").get<std::uint64_t>();
     t.bus_errors = x.at("bus_errors").get<std::uint64_t>();
     t.telemetry_dropped = x.at("telemetry_dropped").get<std::uint64_t>();
-    t.prediction_rms_radps = x.at("prediction_rms_radps").get<double>();
-    t.prediction_peak_radps = x.at("prediction_peak_radps").get<double>();
+    const auto optional_number = [&x](const char* key) -> std::optional<double> {
+      if (!x.contains(key) || x.at(key).is_null()) return std::nullopt;
+      return x.at(key).get<double>();
+    };
+    t.prediction_rms_radps = optional_number("prediction_rms_radps");
+    t.prediction_peak_radps = optional_number("prediction_peak_radps");
     t.prediction_cycles = x.at("prediction_cycles").get<std::size_t>();
+    t.prediction_missing = x.value("prediction_missing", std::string());
   }
 }
 

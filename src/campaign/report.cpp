@@ -230,8 +230,10 @@ void realtime_table(std::ostream& os, const Campaign& c, const std::vector<RunRe
        << " | " << fmt(t.wakeup_p50_us, 3) << " / " << fmt(t.wakeup_p99_us, 3) << " / "
        << fmt(t.wakeup_max_us, 3) << " | " << fmt(t.sync_to_command_p99_us, 3) << " | "
        << t.overruns << " | " << t.feedback_missing << " | " << t.bus_errors << " | "
-       << fmt(t.prediction_rms_radps) << " / " << fmt(t.prediction_peak_radps) << " | " << within
-       << " |\n";
+       << (t.prediction_rms_radps
+               ? fmt(*t.prediction_rms_radps) + " / " + fmt(t.prediction_peak_radps.value_or(0.0))
+               : "– (" + t.prediction_missing + ")")
+       << " | " << within << " |\n";
   }
   os << "\n";
 }
@@ -301,7 +303,8 @@ std::string summary_csv(const std::vector<RunRecord>& rows) {
       os << ',' << csv_number(t.wakeup_p50_us) << ',' << csv_number(t.wakeup_p99_us) << ','
          << csv_number(t.wakeup_max_us) << ',' << csv_number(t.sync_to_command_p99_us) << ','
          << t.overruns << ',' << t.feedback_missing << ',' << t.bus_errors << ','
-         << csv_number(t.prediction_rms_radps) << ',' << csv_number(t.prediction_peak_radps);
+         << (t.prediction_rms_radps ? csv_number(*t.prediction_rms_radps) : "") << ','
+         << (t.prediction_peak_radps ? csv_number(*t.prediction_peak_radps) : "");
     } else if (rt) {
       os << ",,,,,,,,,";
     }

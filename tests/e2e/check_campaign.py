@@ -55,8 +55,11 @@ def main(out):
         print(f"{r['id']:34} {outcome:22} {res['wall_s']:5.1f}/{res['duration_s']:4.0f} "
               f"{rt['wakeup_p50_us']:6.0f}/{rt['wakeup_p99_us']:6.0f}/{rt['wakeup_max_us']:6.0f} "
               f"{rt['sync_to_command_p99_us']:8.0f} "
-              f"{rt['prediction_rms_radps']:7.3f}/{rt['prediction_peak_radps']:6.3f}")
-        check(rt["prediction_cycles"] > 0, f"{r['id']}: a prediction error over the window")
+              + (f"{rt['prediction_rms_radps']:7.3f}/{rt['prediction_peak_radps']:6.3f}"
+                 if rt["prediction_rms_radps"] is not None
+                 else f"missing ({rt.get('prediction_missing')})"))
+        check(rt["prediction_cycles"] > 0 and rt["prediction_rms_radps"] is not None,
+              f"{r['id']}: a prediction error over the window")
         if r["id"] == "frozen-sensor":
             check(r["outcome"] == "tripped" and r["fault"] == "sensor_frozen",
                   "frozen-sensor tripped on sensor_frozen")

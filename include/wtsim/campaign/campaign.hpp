@@ -81,9 +81,12 @@ struct RealtimeRecord {
   double wakeup_p50_us = 0.0, wakeup_p99_us = 0.0, wakeup_max_us = 0.0;
   double sync_to_command_p99_us = 0.0;
   std::uint64_t overruns = 0, feedback_missing = 0, bus_errors = 0, telemetry_dropped = 0;
-  // The RMS and the peak of (real speed - the offline bench's) over the metrics window.
-  double prediction_rms_radps = 0.0, prediction_peak_radps = 0.0;
+  // The RMS and the peak of (real speed - the offline bench's) over the metrics window; none,
+  // with the reason in prediction_missing, when the prediction could not be computed (the offline
+  // bench refused the scenario, or no cycle of the real run is in its window): never 0.
+  std::optional<double> prediction_rms_radps, prediction_peak_radps;
   std::size_t prediction_cycles = 0;
+  std::string prediction_missing;
 };
 
 // A finished run as its result.json holds it: what ran, and its metrics. Its presence, with the

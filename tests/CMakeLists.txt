@@ -35,6 +35,7 @@ add_executable(wtsim_unit_tests
   unit/canopen_eds_reader_test.cpp
   unit/canopen_speed_loop_test.cpp
   unit/drive_file_test.cpp
+  unit/drive_twin_test.cpp
   unit/identify_test.cpp
   unit/recursive_identify_test.cpp
   unit/excitation_test.cpp

@@ -166,6 +166,16 @@ int run(const Options& o) {
                      {"frames_ignored", c.frames_ignored}});
   }
   j["nodes"] = nodes;
+  // The writes taken without effect (a drive file for another drive, no EDS), once each.
+  nlohmann::json notes = nlohmann::json::array();
+  for (const canopen::DriveDevice* dev : {&drive, generator ? &*generator : nullptr}) {
+    if (dev == nullptr) continue;
+    for (const std::string& n : bench::emulation_notes(*dev)) {
+      spdlog::warn("wtsim-emulator: {}", n);
+      notes.push_back(n);
+    }
+  }
+  j["emulation_notes"] = notes;
   j["faulted_at_exit"] = node.any_fault();
   j["applied_torque_at_exit_nm"] = core.applied_torque();
   j["commands_superseded"] = st.commands_superseded;

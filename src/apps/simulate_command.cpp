@@ -26,6 +26,7 @@ struct SimulateOptions {
 int run_simulate(const SimulateOptions& o) {
   const config::Scenario s = config::load_scenario(o.scenario, o.sets);
   const sim::RunResult r = sim::run_offline(s);
+  for (const std::string& w : r.warnings) std::cerr << "wtsim: warning: " << w << '\n';
   nlohmann::json j = r.metrics;
   j["scenario"] = o.scenario;
   j["strategy"] = std::string(control::to_string(s.controller.strategy));

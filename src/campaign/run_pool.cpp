@@ -9,6 +9,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include "plot.hpp"
@@ -64,6 +65,7 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
   const int jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
   std::atomic<std::size_t> next{0};
   std::mutex mu;
+  std::set<std::string> warned;  // each warning once per campaign
   const auto t0 = std::chrono::steady_clock::now();
   auto worker = [&] {
     while (!stop.load()) {
@@ -83,6 +85,9 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
         io::write_file_atomically(dir / "result.json", record.dump(2) + "\n");
         std::lock_guard<std::mutex> lock(mu);
         ++oc.completed;
+        for (const std::string& w : res.warnings) {
+          if (warned.insert(w).second) std::fprintf(stderr, "warning: %s\n", w.c_str());
+        }
         if (o.progress) {
           const double elapsed =
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

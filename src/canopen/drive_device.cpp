@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
@@ -47,6 +48,12 @@ constexpr std::uint32_t kSyncCobIdValue = 0x00000080u;
 
 constexpr std::uint16_t kSwRemote = 0x0200;  // statusword bit 9
 
+std::string hex4(std::uint32_t v) {
+  char b[12];
+  std::snprintf(b, sizeof b, "%04X", v);
+  return b;
+}
+
 EntrySpec var(std::string name, DataType t, Access a, bool mappable, std::int64_t def = 0) {
   EntrySpec s;
   s.name = std::move(name);
@@ -72,13 +79,53 @@ PdoConfig pdo_config(std::uint16_t n, std::vector<std::uint32_t> mapping) {
   return c;
 }
 
-PdoConfig rpdo_config(std::uint16_t n) {
+// A PDO as the EDS declares its defaults: the communication record's COB-ID (valid or not) and
+// transmission type, the mapping record's entries 1..sub0. A PDO the EDS lacks: not valid, empty.
+PdoConfig eds_pdo_config(const Eds& eds, PdoDirection dir, std::uint16_t n, std::uint8_t node) {
+  const bool tx = dir == PdoDirection::kTransmit;
+  const auto comm = static_cast<std::uint16_t>((tx ? 0x1800 : 0x1400) + n - 1);
+  const auto map = static_cast<std::uint16_t>((tx ? 0x1A00 : 0x1600) + n - 1);
+  const std::string name = std::string(tx ? "TPDO" : "RPDO") + std::to_string(n);
+  PdoConfig c = pdo_config(n, {});
+  const std::optional<std::int64_t> cob = eds.default_integer(comm, 1, node);
+  if (!cob) return c;  // the EDS has no such PDO
+  const auto v = static_cast<std::uint32_t>(*cob);
+  c.valid = (v & kPdoNotValid) == 0;
+  c.rtr_allowed = (v & kPdoNoRtr) == 0;
+  const std::uint32_t id = v & 0x7FFu;
+  const std::uint32_t predefined = (tx ? 0x180u : 0x200u) + 0x100u * (n - 1u) + node;
+  c.cob_id = id == predefined ? 0 : id;
+  c.transmission_type = static_cast<std::uint8_t>(eds.default_integer(comm, 2, node).value_or(1));
+  if (eds.find(comm, 3) != nullptr)
+    c.inhibit_time = static_cast<std::uint16_t>(eds.default_integer(comm, 3, node).value_or(0));
+  if (eds.find(comm, 5) != nullptr)
+    c.event_timer_ms = static_cast<std::uint16_t>(eds.default_integer(comm, 5, node).value_or(0));
+  const std::int64_t count = eds.default_integer(map, 0, node).value_or(0);
+  for (std::int64_t k = 1; k <= count; ++k) {
+    const std::optional<std::int64_t> e =
+        eds.default_integer(map, static_cast<std::uint8_t>(k), node);
+    if (!e)
+      throw std::invalid_argument(eds.source + ": " + name + "'s mapping 0x" + hex4(map) +
+                                  " declares " + std::to_string(count) +
+                                  " entries but has no default for entry " + std::to_string(k));
+    c.mapping.push_back(static_cast<std::uint32_t>(*e));
+  }
+  if (!transmission_type_supported(c.transmission_type))
+    throw std::invalid_argument(eds.source + ": " + name + "'s default transmission type " +
+                                std::to_string(c.transmission_type) +
+                                " is one the emulated drive does not support (1..240, 254, 255)");
+  return c;
+}
+
+PdoConfig rpdo_config(const DriveDeviceConfig& c, std::uint16_t n) {
+  if (c.eds) return eds_pdo_config(*c.eds, PdoDirection::kReceive, n, c.node_id);
   if (n != 1) return pdo_config(n, {});
   return pdo_config(
       n, {pdo_map_entry(obj::kControlword, 0, 16), pdo_map_entry(obj::kTargetTorque, 0, 16)});
 }
 
-PdoConfig tpdo_config(std::uint16_t n) {
+PdoConfig tpdo_config(const DriveDeviceConfig& c, std::uint16_t n) {
+  if (c.eds) return eds_pdo_config(*c.eds, PdoDirection::kTransmit, n, c.node_id);
   if (n != 1) return pdo_config(n, {});
   return pdo_config(
       n, {pdo_map_entry(obj::kStatusword, 0, 16), pdo_map_entry(obj::kVelocityActual, 0, 32),
@@ -90,8 +137,116 @@ const DriveDeviceConfig& checked(const DriveDeviceConfig& c) {
   return c;
 }
 
+// The objects the device's own code reads or writes, with the type it uses. An EDS must have the
+// first ones (required) and may have the others; either way of this type.
+struct ObjectUse {
+  std::uint16_t index;
+  std::uint8_t subindex;
+  DataType type;
+  bool required;
+  const char* name;
+};
+constexpr std::array<ObjectUse, 25> kObjectUses{{
+    {0x1000, 0, DataType::kUnsigned32, true, "device type"},
+    {obj::kErrorRegister, 0, DataType::kUnsigned8, true, "error register"},
+    {0x1018, 1, DataType::kUnsigned32, true, "vendor id"},
+    {obj::kControlword, 0, DataType::kUnsigned16, true, "controlword"},
+    {obj::kStatusword, 0, DataType::kUnsigned16, true, "statusword"},
+    {obj::kModes, 0, DataType::kInteger8, true, "modes of operation"},
+    {obj::kModesDisplay, 0, DataType::kInteger8, true, "modes of operation display"},
+    {obj::kVelocityActual, 0, DataType::kInteger32, true, "velocity actual value"},
+    {obj::kTargetTorque, 0, DataType::kInteger16, true, "target torque"},
+    {obj::kRatedTorque, 0, DataType::kUnsigned32, true, "motor rated torque"},
+    {obj::kSupportedModes, 0, DataType::kUnsigned32, true, "supported drive modes"},
+    {obj::kSyncCobId, 0, DataType::kUnsigned32, false, "COB-ID SYNC"},
+    {obj::kConsumerHeartbeat, 1, DataType::kUnsigned32, false, "consumer heartbeat time"},
+    {obj::kConsumerHeartbeat, 2, DataType::kUnsigned32, false, "consumer heartbeat time"},
+    {obj::kConsumerHeartbeat, 3, DataType::kUnsigned32, false, "consumer heartbeat time"},
+    {obj::kConsumerHeartbeat, 4, DataType::kUnsigned32, false, "consumer heartbeat time"},
+    {obj::kProducerHeartbeat, 0, DataType::kUnsigned16, false, "producer heartbeat time"},
+    {obj::kErrorCode, 0, DataType::kUnsigned16, false, "error code"},
+    {obj::kQuickStopOption, 0, DataType::kInteger16, false, "quick stop option code"},
+    {obj::kFaultReactionOption, 0, DataType::kInteger16, false, "fault reaction option code"},
+    {obj::kMaxTorque, 0, DataType::kUnsigned16, false, "max torque"},
+    {obj::kTorqueActual, 0, DataType::kInteger16, false, "torque actual value"},
+    {obj::kTorqueSlope, 0, DataType::kUnsigned32, false, "torque slope"},
+    {obj::kSiUnitVelocity, 0, DataType::kUnsigned32, false, "SI unit velocity"},
+    {obj::kTorqueOffset, 0, DataType::kInteger16, false, "torque offset"},
+}};
+
+bool is_pdo_record(std::uint16_t index) {
+  return index >= 0x1400 && index <= 0x1BFF;  // RPDO/TPDO communication and mapping
+}
+
+std::string entry_name(std::uint16_t index, std::uint8_t sub) {
+  char b[16];
+  std::snprintf(b, sizeof b, "0x%04X:%02X", index, sub);
+  return b;
+}
+
+// The twin's dictionary: the EDS's objects but the PDO records (the PDOs add theirs).
+ObjectDictionary eds_dictionary(const DriveDeviceConfig& c, std::vector<std::string>& omitted) {
+  const Eds& eds = *c.eds;
+  ObjectDictionary od(c.node_id);
+  for (const EdsObject& o : eds.objects) {
+    if (is_pdo_record(o.index)) continue;
+    auto left_out = [&](const EdsEntry& e) {
+      char b[16];
+      std::snprintf(b, sizeof b, "0x%04X", e.data_type);
+      omitted.push_back(entry_name(o.index, e.subindex) + " (" + e.name + "): data type " + b);
+    };
+    if (o.type == ObjectType::kVar) {
+      if (o.entries.empty()) continue;
+      std::optional<EntrySpec> spec = entry_spec(o.entries.front());
+      if (!spec) {
+        left_out(o.entries.front());
+        continue;
+      }
+      spec->subindex = 0;
+      // The drive as commissioned: a rated torque the EDS leaves 0 is the config's, and the
+      // max torque is the config's (the EDS's unless the emulation limits it).
+      if (o.index == obj::kRatedTorque && spec->default_value == 0)
+        spec->default_value = c.rated_torque_mnm;
+      if (o.index == obj::kMaxTorque) spec->default_value = c.max_torque_permille;
+      od.add_var(o.index, std::move(*spec));
+      continue;
+    }
+    od.add_object(o.index, o.type, o.name);
+    for (const EdsEntry& e : o.entries) {
+      std::optional<EntrySpec> spec = entry_spec(e);
+      if (!spec) {
+        left_out(e);
+        continue;
+      }
+      od.add_entry(o.index, std::move(*spec));
+    }
+  }
+  return od;
+}
+
+// The EDS has what the device's own code uses, of the type it uses (see kObjectUses).
+void check_twin_eds(const Eds& eds) {
+  for (const ObjectUse& u : kObjectUses) {
+    const EdsEntry* e = eds.find(u.index, u.subindex);
+    const std::string what = entry_name(u.index, u.subindex) + " (" + u.name + ")";
+    if (e == nullptr) {
+      if (u.required)
+        throw std::invalid_argument(eds.source + ": the EDS has no " + what +
+                                    ", which a CiA 402 drive in CST needs");
+      continue;
+    }
+    if (e->data_type != static_cast<std::uint16_t>(u.type)) {
+      char b[64];
+      std::snprintf(b, sizeof b, ": data type 0x%04X, expected 0x%04X", e->data_type,
+                    static_cast<unsigned>(u.type));
+      throw std::invalid_argument(eds.source + ": " + what + b);
+    }
+  }
+}
+
 // The dictionary without the PDO records (the PDOs add theirs).
-ObjectDictionary build_dictionary(const DriveDeviceConfig& c) {
+ObjectDictionary build_dictionary(const DriveDeviceConfig& c, std::vector<std::string>& omitted) {
+  if (c.eds) return eds_dictionary(c, omitted);
   ObjectDictionary od(c.node_id);
   add_identity_objects(od, c.identity);
 
@@ -182,6 +337,7 @@ std::uint32_t consumer_abort(HeartbeatConsumer::EntryStatus s) noexcept {
 }  // namespace
 
 void validate(const DriveDeviceConfig& c) {
+  if (c.eds) check_twin_eds(*c.eds);  // first: what the EDS lacks explains the rest
   const std::string where = "drive device: ";
   if (c.node_id < 1 || c.node_id > 127)
     throw std::invalid_argument(where + "node_id " + std::to_string(c.node_id) +
@@ -210,25 +366,29 @@ DriveDevice::DriveDevice(const DriveDeviceConfig& c)
       counts_per_radps_(60.0 / (2.0 * std::numbers::pi) *
                         std::pow(10.0, -static_cast<double>(c.velocity_exponent))),
       nm_per_permille_(static_cast<double>(c.rated_torque_mnm) * 1e-6),
-      od_(build_dictionary(c)),
-      rpdo_{Rpdo(od_, rpdo_config(1)), Rpdo(od_, rpdo_config(2)), Rpdo(od_, rpdo_config(3)),
-            Rpdo(od_, rpdo_config(4))},
-      tpdo_{Tpdo(od_, tpdo_config(1)), Tpdo(od_, tpdo_config(2)), Tpdo(od_, tpdo_config(3)),
-            Tpdo(od_, tpdo_config(4))},
+      od_(build_dictionary(c, omitted_)),
+      rpdo_{Rpdo(od_, rpdo_config(c, 1)), Rpdo(od_, rpdo_config(c, 2)),
+            Rpdo(od_, rpdo_config(c, 3)), Rpdo(od_, rpdo_config(c, 4))},
+      tpdo_{Tpdo(od_, tpdo_config(c, 1)), Tpdo(od_, tpdo_config(c, 2)),
+            Tpdo(od_, tpdo_config(c, 3)), Tpdo(od_, tpdo_config(c, 4))},
       sdo_(od_, c.sdo_timeout_ns),
       nmt_(c.node_id),
       producer_(c.node_id),
       drive_(c.drive) {
-  od_.set_write_hook(obj::kControlword, 0, WriteHook{&DriveDevice::on_controlword_write, this});
-  od_.set_write_hook(obj::kModes, 0, WriteHook{&DriveDevice::on_mode_write, this});
-  od_.set_write_hook(obj::kTargetTorque, 0, WriteHook{&DriveDevice::on_target_write, this});
-  od_.set_write_hook(obj::kQuickStopOption, 0, WriteHook{&DriveDevice::on_option_write, this});
-  od_.set_write_hook(obj::kFaultReactionOption, 0, WriteHook{&DriveDevice::on_option_write, this});
-  od_.set_write_hook(obj::kProducerHeartbeat, 0, WriteHook{&DriveDevice::on_producer_write, this});
+  // (A twin's EDS may lack the optional objects: a hook only where the entry is.)
+  const auto hook = [this](std::uint16_t index, std::uint8_t sub, WriteHook::Fn fn) {
+    if (od_.find(index, sub) != nullptr) od_.set_write_hook(index, sub, WriteHook{fn, this});
+  };
+  hook(obj::kControlword, 0, &DriveDevice::on_controlword_write);
+  hook(obj::kModes, 0, &DriveDevice::on_mode_write);
+  hook(obj::kTargetTorque, 0, &DriveDevice::on_target_write);
+  hook(obj::kQuickStopOption, 0, &DriveDevice::on_option_write);
+  hook(obj::kFaultReactionOption, 0, &DriveDevice::on_option_write);
+  hook(obj::kProducerHeartbeat, 0, &DriveDevice::on_producer_write);
   for (std::uint8_t s = 1; s <= kConsumerEntries; ++s)
-    od_.set_write_hook(obj::kConsumerHeartbeat, s,
-                       WriteHook{&DriveDevice::on_consumer_write, this});
-  od_.set_write_hook(obj::kSyncCobId, 0, WriteHook{&DriveDevice::on_sync_cob_write, this});
+    hook(obj::kConsumerHeartbeat, s, &DriveDevice::on_consumer_write);
+  hook(obj::kSyncCobId, 0, &DriveDevice::on_sync_cob_write);
+  has_max_torque_ = od_.find(obj::kMaxTorque, 0) != nullptr;
 }
 
 // ---- write hooks (SDO writes; RPDO writes bypass them: apply_rpdo()) ----
@@ -282,6 +442,47 @@ std::uint32_t DriveDevice::on_consumer_write(void* self, const ObjectDictionary&
 std::uint32_t DriveDevice::on_sync_cob_write(void* /*self*/, const ObjectDictionary& /*od*/,
                                              const WriteRequest& w) noexcept {
   return w.as_u32() == kSyncCobIdValue ? abort_code::kNone : abort_code::kValueRange;
+}
+
+// ---- writes the dictionary cannot hold ----
+
+bool DriveDevice::foreign_request(const can::Frame& f, can::Frame& response) noexcept {
+  if (!config_.accept_foreign_writes || f.len != 8) return false;
+  const std::uint8_t cmd = f.data[0];
+  const auto index = static_cast<std::uint16_t>(f.data[1] | (f.data[2] << 8));
+  const std::uint8_t sub = f.data[3];
+  const bool download = (cmd & 0xE0u) == 0x20u && (cmd & 0x02u) != 0;  // initiate, expedited
+  const bool upload = cmd == 0x40u;
+  if ((!download && !upload) || od_.check_exists(index, sub) == abort_code::kNone) return false;
+  ForeignWrite* w = nullptr;
+  for (std::size_t i = 0; i < foreign_count_; ++i)
+    if (foreign_[i].index == index && foreign_[i].subindex == sub) w = &foreign_[i];
+  if (upload && w == nullptr) return false;  // never written: the server's abort
+  if (download && w == nullptr) {
+    if (foreign_count_ == kMaxForeignWrites) return false;
+    w = &foreign_[foreign_count_++];
+    w->index = index;
+    w->subindex = sub;
+  }
+  response = can::Frame{};
+  response.id = sdo_response_id(config_.node_id);
+  response.len = 8;
+  response.data[1] = f.data[1];
+  response.data[2] = f.data[2];
+  response.data[3] = sub;
+  if (download) {
+    // 001 0 nn e s: with s, 4 - n bytes; without, unspecified (4).
+    w->size = static_cast<std::uint8_t>((cmd & 0x01u) != 0 ? 4 - ((cmd >> 2) & 0x03u) : 4);
+    w->value = 0;
+    for (std::uint8_t i = 0; i < w->size; ++i) w->value |= std::uint32_t{f.data[4 + i]} << (8 * i);
+    ++w->count;
+    response.data[0] = 0x60;
+    return true;
+  }
+  response.data[0] = static_cast<std::uint8_t>(0x43u | ((4u - w->size) << 2));
+  for (std::uint8_t i = 0; i < w->size; ++i)
+    response.data[4 + i] = static_cast<std::uint8_t>(w->value >> (8 * i));
+  return true;
 }
 
 // ---- output ----
@@ -420,7 +621,7 @@ void DriveDevice::on_frame(const can::Frame& f, std::int64_t now_ns) noexcept {
   } else if (f.id == sdo_.request_id()) {
     can::Frame response;
     if (nmt_.allows(NmtService::kSdo)) {
-      if (sdo_.on_frame(f, now_ns, response)) push(response);
+      if (foreign_request(f, response) || sdo_.on_frame(f, now_ns, response)) push(response);
     } else {
       ++counters_.frames_ignored;
     }
@@ -613,7 +814,8 @@ void DriveDevice::update_command(std::int64_t now_ns) noexcept {
       // T = clamp(target + offset, ±max) ‰ of the rated torque.
       const std::int32_t sum = std::int32_t{od_.value<std::int16_t>(obj::kTargetTorque, 0)} +
                                std::int32_t{od_.value<std::int16_t>(obj::kTorqueOffset, 0)};
-      const std::int32_t max = od_.value<std::uint16_t>(obj::kMaxTorque, 0);
+      const std::int32_t max =
+          has_max_torque_ ? std::int32_t{od_.value<std::uint16_t>(obj::kMaxTorque, 0)} : 32767;
       const std::int32_t permille = std::clamp(sum, -max, max);
       limited_ = permille != sum;
       command_nm_ = permille * nm_per_permille_;

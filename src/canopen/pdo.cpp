@@ -17,10 +17,6 @@ bool restricted(std::uint32_t id) noexcept {
          (id >= 0x601 && id <= 0x67F) || (id >= 0x6E0 && id <= 0x6FF) || id >= 0x701;
 }
 
-bool transmission_type_supported(std::uint8_t t) noexcept {
-  return (t >= 1 && t <= 240) || t == 254 || t == 255;
-}
-
 std::uint32_t u32_of(const WriteRequest& w) noexcept {
   return w.as_u32();
 }
@@ -43,6 +39,10 @@ const char* to_string(PdoStatus s) noexcept {
       return "mapping does not resolve";
   }
   return "?";
+}
+
+bool transmission_type_supported(std::uint8_t t) noexcept {
+  return (t >= 1 && t <= 240) || t == 254 || t == 255;
 }
 
 Pdo::Pdo(ObjectDictionary& od, PdoDirection dir, const PdoConfig& c)
@@ -75,14 +75,15 @@ Pdo::Pdo(ObjectDictionary& od, PdoDirection dir, const PdoConfig& c)
     const std::uint32_t base =
         (dir == PdoDirection::kTransmit ? 0x180u : 0x200u) + 0x100u * (c.number - 1u);
     // A TPDO's bit 30 set: no remote request (RTR) on it, as this device answers none.
-    const std::uint32_t no_rtr = dir == PdoDirection::kTransmit ? kPdoNoRtr : 0u;
+    const std::uint32_t no_rtr = dir == PdoDirection::kTransmit && !c.rtr_allowed ? kPdoNoRtr : 0u;
     cob.default_value = base | invalid_bit | no_rtr;
     cob.node_id_relative = true;
   } else {
     if (c.cob_id & ~0x7FFu) throw std::invalid_argument(name + ": COB-ID must be an 11-bit id");
     if (c.valid && restricted(c.cob_id))
       throw std::invalid_argument(name + ": COB-ID is a restricted one (CiA 301 §7.3.5)");
-    cob.default_value = c.cob_id | invalid_bit | (dir == PdoDirection::kTransmit ? kPdoNoRtr : 0u);
+    cob.default_value = c.cob_id | invalid_bit |
+                        (dir == PdoDirection::kTransmit && !c.rtr_allowed ? kPdoNoRtr : 0u);
   }
   EntrySpec type;
   type.subindex = 2;
@@ -96,6 +97,17 @@ Pdo::Pdo(ObjectDictionary& od, PdoDirection dir, const PdoConfig& c)
                                                : "RPDO communication parameter");
   od.add_entry(comm_, std::move(cob));
   od.add_entry(comm_, std::move(type));
+  const auto u16_entry = [&](std::uint8_t sub, const char* what, std::uint16_t v) {
+    EntrySpec e;
+    e.subindex = sub;
+    e.name = what;
+    e.type = DataType::kUnsigned16;
+    e.access = Access::kRw;
+    e.default_value = v;
+    od.add_entry(comm_, std::move(e));
+  };
+  if (c.inhibit_time) u16_entry(3, "Inhibit time", *c.inhibit_time);
+  if (c.event_timer_ms) u16_entry(5, "Event timer", *c.event_timer_ms);
 
   od.add_object(
       map_, ObjectType::kRecord,

@@ -160,6 +160,14 @@ DriveFile read(const MapReader& doc) {
     to.state_step_ns = kMs * integer_in(*t, "state_step_ms", 1, 600000, to.state_step_ns / kMs);
     t->finish();
   }
+  if (doc.has("eds")) {
+    d.eds_path = doc.path_value("eds");
+    try {
+      d.eds = std::make_shared<const canopen::Eds>(canopen::load_eds(d.eds_path));
+    } catch (const canopen::EdsError& e) {
+      doc.fail("eds", std::string("a readable CiA 306 EDS (") + e.what() + ")");
+    }
+  }
   doc.finish();
   try {
     canopen::validate(p);  // every rule is checked above; this is the master's own word
@@ -188,7 +196,7 @@ DriveFile load_drive_file(const std::string& path, const std::vector<std::string
 canopen::DriveDeviceConfig emulated_device_config(const DriveFile& f, std::uint8_t master_node,
                                                   std::uint16_t master_consumer_ms) {
   try {
-    return bench::emulated_device_config({f.name, f.plan}, master_node, master_consumer_ms);
+    return bench::emulated_device_config(f.bus_node(), master_node, master_consumer_ms);
   } catch (const std::invalid_argument& e) {
     throw ConfigError(f.source + ": the emulated drive cannot be this drive: " + e.what());
   }

@@ -291,8 +291,7 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
         return;
       }
       const DriveFile f = load_drive_file(can->path_value(key));
-      out.name = f.name;
-      out.plan = f.plan;
+      out = f.bus_node();
       out.plan.node_id = static_cast<std::uint8_t>(can->integer(node_key, 1, 127, f.plan.node_id));
     };
     drive_file("drive_file", "drive_node", bc.drive);

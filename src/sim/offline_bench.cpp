@@ -174,6 +174,13 @@ class CanopenBus {
   const bench::EmulatorNode& emulator() const { return *emulator_; }
   const can::CorruptingTransport& wire() const { return wire_; }
   const canopen::Master& master() const { return master_; }
+  std::vector<std::string> notes() const {
+    std::vector<std::string> out = bench::emulation_notes(drive_);
+    if (generator_) {
+      for (std::string& n : bench::emulation_notes(*generator_)) out.push_back(std::move(n));
+    }
+    return out;
+  }
 
  private:
   // rec null: a start-up cycle (torque 0, the core left alone).
@@ -412,6 +419,7 @@ RunResult run_offline(const BenchConfig& s) {
     m.frames_corrupted = bus->wire().corrupted();
     m.commands_refused = ns.drive_limited_cycles;
     m.watchdog_trips = bus->emulator().stats().watchdog_trips;
+    r.warnings = bus->notes();
   }
   m = deviation_metrics(s, tel, std::move(m));
   if (cc.excitation.enabled()) r.identification = identify_window(tel.records, cc);

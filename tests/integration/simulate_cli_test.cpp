@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "../support/process.hpp"
@@ -35,6 +36,45 @@ TEST(SimulateCli, OutWritesTelemetry) {
   EXPECT_EQ(csv.rfind("time_s,", 0), 0u);
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 252);  // header + 251 cycles
   std::filesystem::remove_all(out);
+}
+
+// The real-drive template runs offline as it is: it names its drive's EDS (the example AX35),
+// so its writes and mapping meet that drive's twin, and none is taken without effect.
+TEST(SimulateCli, TheRealDriveTemplateRunsOnItsDrivesTwin) {
+  const auto r = run_process({WTSIM_BIN, "simulate", kTable1, "--set",
+                              "can.drive_file=../drives/template-real-drive.yaml", "--set",
+                              "duration_s=20", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The one note: the EDS's UNSIGNED64 object, which the twin cannot hold; no write is lost.
+  EXPECT_THAT(r.err, HasSubstr("node 35: the twin leaves out 0x2001:00"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("taken without effect")));
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["outcome"], "completed");
+  EXPECT_TRUE(j["stable"].get<bool>());
+}
+
+// The template without its EDS: the emulated drive is wtsim's own, which lacks 0x60C2 and 0x6007;
+// it takes those writes and says so, once per object, and the run goes on.
+TEST(SimulateCli, WithoutAnEdsTheWritesTheEmulatedDriveLacksAreWarnedOnce) {
+  const auto dir = std::filesystem::temp_directory_path() / "wtsim-sim-cli-no-eds";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::string text =
+      wtsim::test::slurp(std::string(WTSIM_SOURCE_DIR) + "/config/drives/template-real-drive.yaml");
+  const auto at = text.find("\neds: ");
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at + 1, text.find('\n', at + 1) - at);  // the eds: line
+  const auto file = dir / "drive.yaml";
+  std::ofstream(file) << text;
+  const auto r = run_process({WTSIM_BIN, "simulate", kTable1, "--set",
+                              "can.drive_file=" + file.string(), "--set", "duration_s=10"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* o : {"60C2:01", "60C2:02", "6007:00"}) {
+    const std::string w = std::string("node 35: the emulated drive has no object ") + o;
+    EXPECT_THAT(r.err, HasSubstr(w));
+    EXPECT_EQ(r.err.find(w), r.err.rfind(w)) << "said more than once: " << o;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(SimulateCli, BadInputExitsNonZeroAndWritesNothing) {

@@ -987,5 +987,78 @@ TEST(DriveDeviceConfigTest, RefusesWhatTheDeviceCannotHonour) {
   EXPECT_THROW({ const DriveDevice d(bad_option); }, std::invalid_argument);
 }
 
+// ---- writes the dictionary cannot hold (a drive file for another drive, no EDS) ----
+
+TEST_F(DriveDeviceTest, AWriteToAnObjectItLacksIsAbortedByDefault) {
+  power_on();
+  // 60C2:01 (interpolation time period, u8) does not exist in this dictionary: CiA 301 0x06020000.
+  EXPECT_EQ(sdo({0x2F, 0xC2, 0x60, 0x01, 40, 0, 0, 0}),
+            (Bytes{0x80, 0xC2, 0x60, 0x01, 0x00, 0x00, 0x02, 0x06}));
+  EXPECT_TRUE(dev->foreign_writes().empty());
+}
+
+TEST_F(DriveDeviceTest, ForeignWritesAreTakenKeptAndListedOncePerObject) {
+  DriveDeviceConfig c = test_config();
+  c.accept_foreign_writes = true;
+  make(c);
+  power_on();
+  // Expedited downloads of 1, 2 and 4 bytes (0x2F, 0x2B, 0x23) and one without a size (0x22):
+  // each answered 0x60 with its multiplexer, as a drive that has the object would.
+  sdo_ok({0x2F, 0xC2, 0x60, 0x01, 40, 0, 0, 0});
+  sdo_ok({0x2F, 0xC2, 0x60, 0x02, 0xFD, 0, 0, 0});  // -3 as i8
+  sdo_ok({0x2B, 0x07, 0x60, 0x00, 0x03, 0x00, 0, 0});
+  sdo_ok({0x23, 0x00, 0x21, 0x00, 0x78, 0x56, 0x34, 0x12});
+  sdo_ok({0x2F, 0xC2, 0x60, 0x01, 50, 0, 0, 0});  // the same object again
+  const auto w = dev->foreign_writes();
+  ASSERT_EQ(w.size(), 4u);
+  EXPECT_EQ(w[0].index, 0x60C2);
+  EXPECT_EQ(w[0].subindex, 1);
+  EXPECT_EQ(w[0].size, 1);
+  EXPECT_EQ(w[0].value, 50u);
+  EXPECT_EQ(w[0].count, 2u);
+  EXPECT_EQ(w[1].value, 0xFDu);
+  EXPECT_EQ(w[2].index, 0x6007);
+  EXPECT_EQ(w[2].size, 2);
+  EXPECT_EQ(w[2].value, 3u);
+  EXPECT_EQ(w[3].size, 4);
+  EXPECT_EQ(w[3].value, 0x12345678u);
+  // An upload of what was written answers it (expedited, 1 byte: 0x4F); one never written is the
+  // standard's abort still.
+  EXPECT_EQ(sdo({0x40, 0xC2, 0x60, 0x01, 0, 0, 0, 0}),
+            (Bytes{0x4F, 0xC2, 0x60, 0x01, 50, 0, 0, 0}));
+  EXPECT_EQ(sdo({0x40, 0xC2, 0x60, 0x03, 0, 0, 0, 0}),
+            (Bytes{0x80, 0xC2, 0x60, 0x03, 0x00, 0x00, 0x02, 0x06}));
+  // Objects it has keep their own rules: 0x6041 is read-only (0x06010002).
+  EXPECT_EQ(sdo({0x2B, 0x41, 0x60, 0x00, 0, 0, 0, 0}),
+            (Bytes{0x80, 0x41, 0x60, 0x00, 0x02, 0x00, 0x01, 0x06}));
+  // A subindex beyond an object it has is a foreign object too (0x1018:07).
+  sdo_ok({0x23, 0x18, 0x10, 0x07, 1, 0, 0, 0});
+  EXPECT_EQ(dev->foreign_writes().size(), 5u);
+}
+
+TEST_F(DriveDeviceTest, ForeignWritesBeyondTheCapacityGetTheAbort) {
+  DriveDeviceConfig c = test_config();
+  c.accept_foreign_writes = true;
+  make(c);
+  power_on();
+  for (std::size_t i = 0; i < DriveDevice::kMaxForeignWrites; ++i)
+    sdo_ok({0x2F, static_cast<std::uint8_t>(i), 0x30, 0x00, 1, 0, 0, 0});  // 0x3000 + i
+  EXPECT_EQ(sdo({0x2F, 0xFF, 0x30, 0x00, 1, 0, 0, 0}),
+            (Bytes{0x80, 0xFF, 0x30, 0x00, 0x00, 0x00, 0x02, 0x06}));
+  EXPECT_EQ(dev->foreign_writes().size(), DriveDevice::kMaxForeignWrites);
+}
+
+TEST_F(DriveDeviceTest, TakingAForeignWriteDoesNotAllocate) {
+  DriveDeviceConfig c = test_config();
+  c.accept_foreign_writes = true;
+  make(c);
+  power_on();
+  const can::Frame f = frame(0x601, {0x2F, 0xC2, 0x60, 0x01, 40, 0, 0, 0});
+  const test::AllocationGuard guard;
+  dev->on_frame(f, t);
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_EQ(drain().size(), 1u);
+}
+
 }  // namespace
 }  // namespace wtsim::canopen

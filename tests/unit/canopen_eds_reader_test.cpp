@@ -4,7 +4,7 @@
 //     dictionary is in the read EDS with the same declaration (entry_spec field by field) and the
 //     same default as the fresh dictionary holds it, and the EDS has nothing the device lacks;
 //     and a dictionary of every type read back from write_eds();
-//   - tests/data/eds/acme-ax35.eds, a third-party EDS written by hand from CiA 306 and CiA 402:
+//   - config/can/acme-ax35.eds, a third-party EDS written by hand from CiA 306 and CiA 402:
 //     the values its vendor declares, the PDO mappings decoded by CiA 301's encoding (index,
 //     subindex, length in bits) against the mapped objects, a dictionary built from it;
 //   - the syntax: case, comments, CRLF, octal, $NODEID placement, CompactSubObj, and each error
@@ -310,7 +310,7 @@ TEST(CanopenEdsReader, ReadsBackWhatTheWriterWrites) {
 
 // ---- the third-party EDS ----
 
-const std::string kAcme = kSource + "/tests/data/eds/acme-ax35.eds";
+const std::string kAcme = kSource + "/config/can/acme-ax35.eds";
 
 TEST(CanopenEdsReader, AcmeDeviceInfo) {
   const Eds eds = canopen::load_eds(kAcme);

@@ -95,24 +95,31 @@ TEST(DriveFile, TheEmulatedDrivesLoad) {
 TEST(DriveFile, TheTemplateLoadsWithEveryKey) {
   const DriveFile d = load_drive_file(kDrives + "template-real-drive.yaml");
   const canopen::NodePlan& p = d.plan;
-  EXPECT_EQ(p.node_id, 1);
-  EXPECT_EQ(p.units.rated_torque_nm, 12.5);
-  EXPECT_EQ(p.units.max_torque_permille, 3000);
-  EXPECT_EQ(p.units.velocity_unit_rpm, 1.0);
+  // The template's values are its example drive's (config/can/acme-ax35.eds, the AX35).
+  EXPECT_EQ(p.node_id, 35);
+  EXPECT_EQ(p.units.rated_torque_nm, 120.0);
+  EXPECT_EQ(p.units.max_torque_permille, 2500);
+  EXPECT_EQ(p.units.velocity_unit_rpm, 0.01);
   EXPECT_EQ(p.heartbeat_producer_ms, 50);
   EXPECT_EQ(p.heartbeat_consumer_ms, 150);
   ASSERT_TRUE(p.identity.has_value());
-  EXPECT_EQ(p.identity->vendor_id, 0xABu);
-  EXPECT_EQ(p.identity->product_code, 0x1234u);
-  ASSERT_EQ(p.sdo_writes.size(), 7u);
+  EXPECT_EQ(p.identity->vendor_id, 0x4A3u);
+  EXPECT_EQ(p.identity->product_code, 0x00350120u);
+  ASSERT_NE(d.eds, nullptr);  // its EDS, read
+  EXPECT_EQ(d.eds->info.vendor_number, p.identity->vendor_id);
+  EXPECT_EQ(d.eds->info.product_number, p.identity->product_code);
+  ASSERT_EQ(p.sdo_writes.size(), 10u);
   EXPECT_EQ(p.sdo_writes[0].index, 0x6072);
   EXPECT_EQ(p.sdo_writes[0].size, 2);
-  EXPECT_EQ(p.sdo_writes[0].value, 3000u);
+  EXPECT_EQ(p.sdo_writes[0].value, 2500u);
   EXPECT_EQ(p.sdo_writes[2].index, 0x60C2);
   EXPECT_EQ(p.sdo_writes[2].subindex, 2);
   EXPECT_EQ(p.sdo_writes[2].value, 0xFDu);  // -3 in one byte
   EXPECT_EQ(p.sdo_writes[3].value, 0x0010012Cu);
-  EXPECT_EQ(p.sdo_writes[6].value, 0x80000281u);
+  // RPDO2 and TPDO2..4 of node 35 made not valid (bit 31 of the predefined COB-IDs).
+  EXPECT_EQ(p.sdo_writes[6].value, 0x80000000u | (0x300u + 35));
+  EXPECT_EQ(p.sdo_writes[7].value, 0x80000000u | (0x280u + 35));
+  EXPECT_EQ(p.sdo_writes[9].value, 0x80000000u | (0x480u + 35));
   EXPECT_TRUE(p.pdo_mapping.configure);
   EXPECT_EQ(p.pdo_mapping.rpdo1, (std::vector<std::uint32_t>{0x60400010, 0x60710010}));
   EXPECT_EQ(p.pdo_mapping.tpdo1, (std::vector<std::uint32_t>{0x60410010, 0x606C0020, 0x60770010}));

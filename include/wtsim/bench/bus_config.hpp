@@ -14,9 +14,11 @@
 // Setup code (allocates, throws std::invalid_argument naming the field).
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "wtsim/canopen/drive_device.hpp"
 #include "wtsim/canopen/master.hpp"
@@ -31,6 +33,8 @@ std::optional<GeneratorMode> parse_generator_mode(std::string_view name);
 struct BusNode {
   std::string name;        // a label (the drive file's name)
   canopen::NodePlan plan;  // what the master does with it; its node id and units
+  // The drive's EDS (the drive file's `eds:`): its emulated drive is then that drive's twin.
+  std::shared_ptr<const canopen::Eds> eds;
 };
 
 struct BusConfig {
@@ -58,8 +62,21 @@ inline constexpr std::size_t kGeneratorIndex = 1;
 // torque_limit_nm as ‰ of the rated torque, when given), the 0x606C unit (a power of ten of
 // min⁻¹, in 0x60A9), 0x1017 = the producer time, the identity when the plan checks one, and a
 // heartbeat consumer (0x1016:01) of the master with consumer_ms (0: none). The device name
-// (0x1008) is the emulated drive's, the same on every node (config/can/wtsim-drive.eds). Throws
-// std::invalid_argument when no emulated drive can be that one.
+// (0x1008) is the emulated drive's, the same on every node (config/can/wtsim-drive.eds). It takes
+// the writes its dictionary cannot hold (DriveDeviceConfig::accept_foreign_writes): a drive file
+// written for a real drive runs on it, and its owner says which writes had no effect.
+//
+// With an EDS (n.eds) it is that drive's twin instead (see drive_device.hpp): the EDS's
+// dictionary and PDOs, at the plan's node id, with the EDS's defaults for what the plain one takes
+// from the plan: the identity and name, 0x6502 and the power-on 0x6060, 0x605A, 0x605E, 0x6072,
+// 0x6087, 0x1017, 0x1016. Its rated torque is the EDS's 0x6076 default, or the plan's where the
+// EDS leaves it 0 (set at commissioning: the twin's 0x6076 then holds the plan's); its velocity
+// unit is 0x60A9's default when that is 10^e min⁻¹ (-6 <= e <= 3), else the plan's. Nothing is
+// taken that the EDS lacks; the master's writes and mapping are checked against it. The
+// consumer_ms and torque_limit_nm still apply (the emulation's watchdog of the master and its
+// torque limit, when the scenario sets them).
+//
+// Throws std::invalid_argument when no emulated drive can be that one.
 canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t master_node,
                                                   std::uint16_t consumer_ms,
                                                   std::optional<double> torque_limit_nm = {});
@@ -69,5 +86,10 @@ canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t
 // when the master takes it out of NMT operational (its own controller keeps its power stage).
 canopen::DriveDeviceConfig emulated_generator_config(const BusConfig& b,
                                                      std::optional<double> torque_limit_nm = {});
+
+// What an emulated drive took without effect (the writes its dictionary cannot hold) and what its
+// twin's EDS has that it left out, one line per object, for its owner to say once (the offline
+// bench's warnings, wtsim-emulator's log). Not real-time: allocates.
+std::vector<std::string> emulation_notes(const canopen::DriveDevice& d);
 
 }  // namespace wtsim::bench

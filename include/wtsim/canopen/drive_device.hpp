@@ -139,6 +139,32 @@
 //   or leaving NMT operational with the power stage on, faults a locally run drive too; the
 //   local side leaves the fault as the bus would, by a rising edge of bit 7 (local_command).
 //
+// ---- The twin of a drive: its own EDS ----
+//
+//   DriveDeviceConfig::eds set: the dictionary is the EDS's, not the one above: its objects,
+//   types, access, defaults, limits and PDO-mappability (entry_spec(); an object of a type the
+//   dictionary cannot hold is left out and listed in omitted_objects()), and its four RPDOs and
+//   TPDOs with the EDS's default COB-IDs (valid or not), transmission types and mappings. The
+//   device behaves as above through the objects the EDS has; the ones it needs are 0x6040,
+//   0x6041, 0x6060, 0x6061, 0x606C, 0x6071, 0x6076 and 0x6502, each of the type CiA 402 gives it
+//   (the others, 0x603F, 0x6072, 0x6077, 0x6087, 0x60B2, 0x1016, 0x1017, ..., only when present,
+//   and then of their CiA 402 / 301 type): construction throws std::invalid_argument naming the
+//   object otherwise. Without 0x6072 the torque is not limited, without 0x60B2 there is no
+//   offset, without 0x6087 a stop ramp ends at once. The config's rated torque, velocity unit,
+//   identity, heartbeat and modes must be the EDS's defaults (bench::emulated_device_config
+//   takes them from it). Limits: an EDS's PDO inhibit time (sub3) and event timer (sub5) are
+//   presented and kept but have no effect, and the device has four PDOs each way (a PDO the
+//   EDS lacks is there, not valid and empty).
+//
+// ---- Writes the dictionary cannot hold (no EDS) ----
+//
+//   DriveDeviceConfig::accept_foreign_writes: an expedited SDO download to an object or subindex
+//   the dictionary does not have is answered as done (0x60) instead of 0x06020000/0x06090011:
+//   the value is kept (the first kMaxForeignWrites distinct objects; beyond, the abort as
+//   before) and an upload of it answers it, but it has no effect on the drive. foreign_writes()
+//   lists them, so the owner can say so once per object. It lets a drive file written for a real
+//   drive (0x60C2, 0x6007, ...) run against the emulated one, which has no EDS of that drive.
+//
 // ---- Outputs ----
 //
 //   Every frame the device sends goes into a fixed queue of kQueueCapacity frames; the owner
@@ -147,7 +173,10 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "wtsim/can/frame.hpp"
 #include "wtsim/canopen/drive402.hpp"
@@ -177,6 +206,11 @@ struct DriveDeviceConfig {
   std::uint32_t torque_slope_permille_per_s = 10'000;  // 0x6087: rated torque to 0 in 100 ms
   bool fault_on_leaving_operational = true;            // see "Faults" above
   std::int64_t sdo_timeout_ns = 1'000'000'000;         // segmented SDO transfer idle timeout
+  // The twin of a drive: its EDS's dictionary (see "The twin of a drive"); null: wtsim's own.
+  std::shared_ptr<const Eds> eds;
+  // Expedited writes to objects the dictionary lacks are taken (see "Writes the dictionary
+  // cannot hold").
+  bool accept_foreign_writes = false;
 };
 // Setup: throws std::invalid_argument (naming the field) on a configuration the device cannot
 // honour.
@@ -197,8 +231,18 @@ struct DriveDeviceCounters {
   std::uint32_t rpdo_refused_local = 0;    // RPDO frames refused: local control in force
 };
 
+// An SDO download the device took for an object its dictionary does not have.
+struct ForeignWrite {
+  std::uint16_t index = 0;
+  std::uint8_t subindex = 0;
+  std::uint8_t size = 0;  // bytes (1..4)
+  std::uint32_t value = 0;
+  std::uint32_t count = 0;  // downloads taken
+};
+
 class DriveDevice {
  public:
+  static constexpr std::size_t kMaxForeignWrites = 32;
   static constexpr std::size_t kPdoCount = 4;          // RPDO1..4, TPDO1..4
   static constexpr std::uint8_t kConsumerEntries = 4;  // 0x1016 sub1..4
   static constexpr std::size_t kQueueCapacity = 32;
@@ -276,6 +320,14 @@ class DriveDevice {
   const ObjectDictionary& dictionary() const noexcept { return od_; }
   const DriveDeviceCounters& counters() const noexcept { return counters_; }
   const DriveDeviceConfig& config() const noexcept { return config_; }
+  // The SDO downloads taken for objects the dictionary lacks (accept_foreign_writes), in the
+  // order first seen.
+  std::span<const ForeignWrite> foreign_writes() const noexcept {
+    return {foreign_.data(), foreign_count_};
+  }
+  // The EDS's objects left out of the twin's dictionary (a data type it cannot hold), as
+  // "index:sub (name): data type 0x....". Empty without an EDS.
+  const std::vector<std::string>& omitted_objects() const noexcept { return omitted_; }
   // rad/s per count of 0x606C, and N·m per count of the per-thousand torque objects.
   double velocity_unit_radps() const noexcept { return 1.0 / counts_per_radps_; }
   double torque_unit_nm() const noexcept { return nm_per_permille_; }
@@ -304,6 +356,9 @@ class DriveDevice {
                                          const WriteRequest& w) noexcept;
 
   void push(const can::Frame& f) noexcept;
+  // accept_foreign_writes: answers a request for an object the dictionary lacks; false when the
+  // SDO server is to answer it.
+  bool foreign_request(const can::Frame& f, can::Frame& response) noexcept;
   void send_emcy(std::uint16_t code, std::uint8_t reg,
                  const std::array<std::uint8_t, 5>& manufacturer) noexcept;
   void handle_nmt(const can::Frame& f, std::int64_t now_ns) noexcept;
@@ -322,6 +377,7 @@ class DriveDevice {
   void publish() noexcept;
 
   DriveDeviceConfig config_;
+  std::vector<std::string> omitted_;  // before od_: build_dictionary fills it
   double counts_per_radps_;
   double nm_per_permille_;
   ObjectDictionary od_;
@@ -337,7 +393,8 @@ class DriveDevice {
 
   std::int64_t now_ns_ = 0;  // the time of the call in progress (for the write hooks)
   double command_nm_ = 0.0;
-  bool limited_ = false;  // the max torque clamp acts
+  bool has_max_torque_ = true;  // 0x6072 exists (a twin's EDS may lack it: no limit)
+  bool limited_ = false;        // the max torque clamp acts
   bool ramping_ = false;
   double ramp_from_nm_ = 0.0;
   std::int64_t ramp_start_ns_ = 0;
@@ -347,6 +404,9 @@ class DriveDevice {
   std::array<bool, kPdoCount> rpdo_length_bad_{};  // a run of bad-length frames: EMCY sent
   std::array<bool, kPdoCount> event_sent_{};       // event-driven TPDO: sent since NMT start
   std::array<std::uint16_t, kPdoCount> event_statusword_{};
+
+  std::array<ForeignWrite, kMaxForeignWrites> foreign_{};
+  std::size_t foreign_count_ = 0;
 
   std::array<can::Frame, kQueueCapacity> queue_{};
   std::size_t queue_head_ = 0;

@@ -47,6 +47,7 @@
 // object, so it can be neither copied nor moved, and must outlive the dictionary's use.
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "wtsim/can/frame.hpp"
@@ -66,13 +67,23 @@ constexpr std::uint32_t pdo_map_entry(std::uint16_t index, std::uint8_t subindex
   return std::uint32_t{index} << 16 | std::uint32_t{subindex} << 8 | bits;
 }
 
+// The transmission types a PDO here supports: 1..240 (synchronous), 254 and 255 (event-driven).
+bool transmission_type_supported(std::uint8_t t) noexcept;
+
 struct PdoConfig {
   std::uint16_t number = 1;  // n, 1..512
   // The COB-ID without bit 31; 0: the predefined connection set (n <= 4): TPDOn 0x180 +
   // 0x100 (n - 1) + node id, RPDOn 0x200 + 0x100 (n - 1) + node id, $NODEID-relative in the EDS.
   std::uint32_t cob_id = 0;
   bool valid = true;
+  // A TPDO's default COB-ID has bit 30 (no RTR) set unless this is true (an EDS's default
+  // without it); the bit is ignored on writes either way.
+  bool rtr_allowed = false;
   std::uint8_t transmission_type = 1;
+  // The communication record's sub3 inhibit time (u16 rw, 100 µs) and sub5 event timer (u16 rw,
+  // ms), when given (an EDS that declares them): kept and answered, without effect (the PDO
+  // here has neither an inhibit time nor an event timer).
+  std::optional<std::uint16_t> inhibit_time, event_timer_ms;
   std::vector<std::uint32_t> mapping;  // at most 8 entries
 };
 

@@ -22,14 +22,21 @@
 //   pdo_mapping             default, or {rpdo1: [...], tpdo1: [...]} of {index, subindex (0),
 //                           bits}; see canopen::rpdo1_mapping_problem()  default
 //   timeouts                {boot_up_ms 5000, sdo_ms 500, state_step_ms 1000}: 1..600000 each
+//   eds                     the drive's EDS (CiA 306), relative to this file    absent
+//                           (the emulated drive is then that drive's twin: see
+//                           bench::emulated_device_config)
 //
 // Integers are decimal or 0x hexadecimal; a leading 0 is refused (YAML would read it as octal).
 // Setup code: not real-time safe.
 
 #include <yaml-cpp/yaml.h>
 
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "wtsim/bench/bus_config.hpp"
+#include "wtsim/canopen/eds.hpp"
 
 #include "wtsim/canopen/drive_device.hpp"
 #include "wtsim/canopen/master.hpp"
@@ -40,6 +47,10 @@ struct DriveFile {
   std::string source;  // the file it was read from
   std::string name;
   canopen::NodePlan plan;
+  std::string eds_path;                     // `eds:`, resolved; empty when not given
+  std::shared_ptr<const canopen::Eds> eds;  // read from eds_path
+  // The bench's view of it: name, plan and EDS.
+  bench::BusNode bus_node() const { return {name, plan, eds}; }
 };
 
 // Throws ConfigError ("file:line:column: key 'k': found X, expected Y"; unknown keys refused).
@@ -47,8 +58,9 @@ struct DriveFile {
 DriveFile load_drive_file(const std::string& path, const std::vector<std::string>& sets = {});
 DriveFile read_drive_file(const YAML::Node& root, const std::string& path);
 
-// The emulated CiA 402 drive that answers this file exactly as a real one would have to: node id,
-// 0x6076 = round(1000 rated_torque_nm) mN·m, 0x6072 = max_torque_permille, the 0x606C unit (a
+// The emulated CiA 402 drive that answers this file (bench::emulated_device_config of its
+// bus_node(); the twin of its drive when it names an EDS) exactly as a real one would have to: node
+// id, 0x6076 = round(1000 rated_torque_nm) mN·m, 0x6072 = max_torque_permille, the 0x606C unit (a
 // power of ten of min⁻¹, stated in 0x60A9), 0x1017 = heartbeat_ms, and the identity's vendor and
 // product when the file gives one. Its heartbeat consumer (0x1016:01) watches the master
 // (master_node) with master_consumer_ms (0: not watched). Throws ConfigError naming the file and

@@ -83,6 +83,9 @@ struct RunResult {
   double initial_speed_radps = 0.0;
   // The batch identification of the identification window (identify_window), when there is one.
   std::optional<ident::Result> identification;
+  // What the run's owner should say (once): the emulated drives' writes taken without effect
+  // (bench::emulation_notes).
+  std::vector<std::string> warnings;
 };
 
 // Throws std::runtime_error on a scenario that cannot be built (e.g. a wind file too short).

@@ -74,6 +74,7 @@ add_library(wtsim_canopen STATIC
   canopen/drive402.cpp
   canopen/drive_device.cpp
   canopen/master.cpp
+  canopen/probe.cpp
 )
 wtsim_layer(wtsim_canopen canopen)
 target_link_libraries(wtsim_canopen PUBLIC wtsim_can)
@@ -103,6 +104,8 @@ add_library(wtsim_config STATIC
   config/yaml_reader.cpp
   config/scenario.cpp
   config/drive_file.cpp
+  config/drive_draft.cpp
+  config/drive_draft_eds.cpp
 )
 wtsim_layer(wtsim_config config)
 # canopen: the drive files are read into the CANopen master's node plans.

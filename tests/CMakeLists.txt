@@ -33,6 +33,7 @@ add_executable(wtsim_unit_tests
   unit/canopen_master_test.cpp
   unit/canopen_published_eds_test.cpp
   unit/drive_file_test.cpp
+  unit/canopen_probe_test.cpp
   unit/identify_test.cpp
   unit/recursive_identify_test.cpp
   unit/excitation_test.cpp

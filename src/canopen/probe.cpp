@@ -56,7 +56,7 @@ std::string ProbeRead::text() const {
 }
 
 std::string ProbeRead::describe(std::int64_t timeout_ns) const {
-  const std::string what = object_text(index, subindex);
+  std::string what = object_text(index, subindex);
   switch (outcome) {
     case ProbeOutcome::kNotAsked:
       return what + " not asked";

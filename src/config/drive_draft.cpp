@@ -239,6 +239,7 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
   // ---- header ----
   std::string who;
   if (!f.vendor_name.empty()) who = f.vendor_name;
+  if (f.product_name.rfind(who, 0) == 0) who.clear();  // "wtsim" + "wtsim emulated drive"
   if (!f.product_name.empty()) who += (who.empty() ? "" : " ") + f.product_name;
   if (who.empty() && f.device_name.known()) who = f.device_name.text;
   w.comment("A DRAFT drive file for node " + std::to_string(node) +
@@ -283,6 +284,7 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
   }
 
   // ---- units ----
+  w.line();
   w.line("# --- units ---");
   bool rated_known = false;
   if (f.rated_torque.known() && f.rated_torque.value > 0) {
@@ -341,7 +343,8 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
   bool unit_known = false;
   if (f.si_unit_velocity.known()) {
     const std::uint32_t v = f.si_unit_velocity.value;
-    const int e = static_cast<std::int8_t>(v >> 24);
+    // The prefix byte is signed (CiA 402: 0xFD = 10^-3).
+    const int e = static_cast<int>((v >> 24) & 0xFFu) - ((v & 0x80000000u) != 0 ? 256 : 0);
     if ((v & 0x00FFFFFFu) == 0x00B44700u && e >= -6 && e <= 3) {
       unit_known = true;
       const std::string rpm = power_of_ten(e);
@@ -666,7 +669,9 @@ std::string write_drive_draft(const DriveFacts& f, const DraftOptions& o) {
 
 namespace {
 
-Fact probe_fact(const canopen::ProbeResult& r, std::uint16_t index, std::uint8_t sub) {
+// `text`: a VISIBLE_STRING (its text kept, no number); else a number (its value, no text).
+Fact probe_fact(const canopen::ProbeResult& r, std::uint16_t index, std::uint8_t sub,
+                bool text = false) {
   Fact f;
   const canopen::ProbeRead* p = r.find(index, sub);
   if (p == nullptr || p->outcome == canopen::ProbeOutcome::kNotAsked) {
@@ -676,9 +681,12 @@ Fact probe_fact(const canopen::ProbeResult& r, std::uint16_t index, std::uint8_t
   switch (p->outcome) {
     case canopen::ProbeOutcome::kValue:
       f.state = State::kKnown;
-      f.value = p->value();
-      f.size = static_cast<std::uint8_t>(std::min<std::size_t>(p->data.size(), 255));
-      f.text = p->text();
+      if (text) {
+        f.text = p->text();
+      } else {
+        f.value = p->value();
+        f.size = static_cast<std::uint8_t>(std::min<std::size_t>(p->data.size(), 255));
+      }
       break;
     case canopen::ProbeOutcome::kAborted: {
       const std::uint32_t c = p->abort_code;
@@ -727,7 +735,7 @@ DriveFacts facts_from_probe(const canopen::ProbeResult& r) {
   f.product_code = probe_fact(r, 0x1018, 2);
   f.revision = probe_fact(r, 0x1018, 3);
   f.serial = probe_fact(r, 0x1018, 4);
-  f.device_name = probe_fact(r, 0x1008, 0);
+  f.device_name = probe_fact(r, 0x1008, 0, true);
   f.supported_modes = probe_fact(r, 0x6502, 0);
   f.rated_torque = probe_fact(r, 0x6076, 0);
   f.si_unit_velocity = probe_fact(r, 0x60A9, 0);

@@ -19,6 +19,7 @@
 
 #include "wtsim/can/in_process_bus.hpp"
 #include "wtsim/canopen/drive_device.hpp"
+#include "wtsim/canopen/eds.hpp"
 #include "wtsim/canopen/master.hpp"
 #include "wtsim/config/drive_draft.hpp"
 #include "wtsim/config/drive_file.hpp"
@@ -181,6 +182,69 @@ TEST(canopen_Probe, ItsDraftLoadsAndIsTheEmulatedDrivesFile) {
   EXPECT_THAT(d.text, HasSubstr("pdo_mapping: default"));
   EXPECT_THAT(d.text, HasSubstr("NOT FOUND: 0x60C2:01"));
   EXPECT_NO_THROW(validate(p));
+}
+
+// The lines of a draft that are not comments (the keys and values), in order.
+std::vector<std::string> keys_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t at = 0;
+  while (at < text.size()) {
+    const std::size_t end = text.find('\n', at);
+    std::string line = text.substr(at, end == std::string::npos ? std::string::npos : end - at);
+    at = end == std::string::npos ? text.size() : end + 1;
+    const std::size_t hash = line.find(" #");
+    if (hash != std::string::npos) line.erase(hash);
+    if (line.empty() || line[0] == '#') continue;
+    if (line.find_first_not_of(' ') != std::string::npos &&
+        line[line.find_first_not_of(' ')] == '#')
+      continue;
+    out.push_back(line);
+  }
+  return out;
+}
+
+// What the drive answers is what its EDS says: the probe's facts and draft are from-eds's of
+// config/can/wtsim-drive.eds (the published EDS of the same device).
+TEST(canopen_Probe, AgreesWithTheDrivesEds) {
+  Bench b(emulated(), ProbeConfig{1, 500 * kMs, false});
+  b.run();
+  ASSERT_FALSE(b.probe.failed()) << b.probe.error();
+  const config::DriveFacts probed = config::facts_from_probe(b.probe.result());
+  const config::DriveFacts eds =
+      config::facts_from_eds(load_eds(source("config/can/wtsim-drive.eds")), 1);
+  auto same = [](const config::Fact& a, const config::Fact& e, const char* what) {
+    EXPECT_EQ(a.state, e.state) << what << ": probe " << a.note << ", EDS " << e.note;
+    EXPECT_EQ(a.value, e.value) << what;
+    EXPECT_EQ(a.text, e.text) << what;
+  };
+  same(probed.device_type, eds.device_type, "0x1000");
+  same(probed.vendor_id, eds.vendor_id, "0x1018:01");
+  same(probed.product_code, eds.product_code, "0x1018:02");
+  same(probed.device_name, eds.device_name, "0x1008");
+  same(probed.supported_modes, eds.supported_modes, "0x6502");
+  same(probed.rated_torque, eds.rated_torque, "0x6076");
+  same(probed.si_unit_velocity, eds.si_unit_velocity, "0x60A9");
+  same(probed.max_torque, eds.max_torque, "0x6072");
+  same(probed.heartbeat, eds.heartbeat, "0x1017");
+  same(probed.consumer_heartbeat, eds.consumer_heartbeat, "0x1016:01");
+  same(probed.interpolation_value, eds.interpolation_value, "0x60C2:01");
+  same(probed.abort_connection, eds.abort_connection, "0x6007");
+  same(probed.quick_stop_option, eds.quick_stop_option, "0x605A");
+  same(probed.torque_actual, eds.torque_actual, "0x6077");
+  for (std::size_t n = 0; n < 4; ++n) {
+    for (const auto pdo : {&config::DriveFacts::rpdo, &config::DriveFacts::tpdo}) {
+      const config::PdoFacts& a = (probed.*pdo)[n];
+      const config::PdoFacts& e = (eds.*pdo)[n];
+      same(a.cob_id, e.cob_id, "COB-ID");
+      same(a.transmission_type, e.transmission_type, "transmission type");
+      same(a.count, e.count, "mapping count");
+      ASSERT_EQ(a.entries.size(), e.entries.size());
+      for (std::size_t k = 0; k < a.entries.size(); ++k) same(a.entries[k], e.entries[k], "entry");
+    }
+  }
+  const std::vector<std::string> from_probe = keys_of(config::write_drive_draft(probed));
+  EXPECT_EQ(from_probe, keys_of(config::write_drive_draft(eds)));
+  EXPECT_GT(from_probe.size(), 10u);
 }
 
 // The draft is a file the master can use: the master, with the probed plan, brings the emulated

@@ -150,6 +150,7 @@ add_executable(wtsim
   apps/analyze_command.cpp
   apps/simulate_command.cpp
   apps/campaign_command.cpp
+  apps/drive_command.cpp
 )
 target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
@@ -159,6 +160,9 @@ if(WTSIM_BUILD_REALTIME)  # wtsim view: the operator page for recorded runs and 
   target_sources(wtsim PRIVATE apps/view_command.cpp)
   target_compile_definitions(wtsim PRIVATE WTSIM_WITH_VIEW)
   target_link_libraries(wtsim PRIVATE wtsim_web)
+  # wtsim drive probe: a drive asked over SDO on SocketCAN
+  target_compile_definitions(wtsim PRIVATE WTSIM_WITH_PROBE)
+  target_link_libraries(wtsim PRIVATE wtsim_socketcan wtsim_rt)
 endif()
 install(TARGETS wtsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

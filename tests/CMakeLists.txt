@@ -33,6 +33,7 @@ add_executable(wtsim_unit_tests
   unit/canopen_master_test.cpp
   unit/canopen_published_eds_test.cpp
   unit/drive_file_test.cpp
+  unit/drive_draft_test.cpp
   unit/canopen_probe_test.cpp
   unit/identify_test.cpp
   unit/recursive_identify_test.cpp
@@ -64,6 +65,7 @@ add_executable(wtsim_integration_tests
   integration/cycle_test.cpp
   integration/canopen_session_test.cpp
   integration/identify_cli_test.cpp
+  integration/drive_cli_test.cpp
   integration/recursive_identify_bench_test.cpp
   integration/self_tuning_acceptance_test.cpp
 )
@@ -126,6 +128,12 @@ endforeach()
 add_test(NAME e2e_third_party_master_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_third_party_vm.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e_third_party_master_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+# Commissioning from the drive itself: wtsim drive probe of the emulator's two drives (SDO uploads
+# only, checked frame by frame in the bus log), then wtsim-controller on the probed drive files to
+# its clean stop (tests/e2e/probe_in_vm.sh, check_probe.py).
+add_test(NAME e2e_drive_probe_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_probe_vm.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e_drive_probe_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
 # The identification on the real pair: the emulator's plant mismatched against the design;
 # wtsim-controller --identify and wtsim identify on its telemetry agree with the plant, and
 # compensation.design identified redesigns the loop (check_identify.py).

@@ -1,5 +1,8 @@
 # A drive file for YOUR drive: copy this file, fill it in from the drive's manual and its EDS,
-# and give it to the controller in place of wtsim-emulated.yaml. Every key is here with what it
+# and give it to the controller in place of wtsim-emulated.yaml. Or start from a draft written
+# for you: `wtsim drive from-eds DRIVE.eds --node N --out my-drive.yaml` (from the EDS), or
+# `wtsim drive probe --interface can0 --node N --out my-drive.yaml` (from the drive itself, by
+# SDO uploads only); each choice is explained in the draft (README: "Commissioning a drive"). Every key is here with what it
 # means; the loader (include/wtsim/config/drive_file.hpp) checks each value and refuses unknown
 # keys, naming file:line:column and the key.
 #

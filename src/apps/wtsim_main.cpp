@@ -1,5 +1,6 @@
-// wtsim: the offline tool: analyze, simulate, campaign, identify, and view (the operator page for
-// what was recorded; built with the real-time programs).
+// wtsim: the offline tool: analyze, simulate, campaign, identify, drive (commissioning a drive:
+// from-eds, and probe with SocketCAN), and view (the operator page for what was recorded; built
+// with the real-time programs).
 
 #include <CLI/CLI.hpp>
 #include <exception>
@@ -7,6 +8,7 @@
 
 #include "analyze_command.hpp"
 #include "campaign_command.hpp"
+#include "drive_command.hpp"
 #include "identify_command.hpp"
 #include "simulate_command.hpp"
 #ifdef WTSIM_WITH_VIEW
@@ -22,6 +24,7 @@ int main(int argc, char** argv) {
   wtsim::apps::add_simulate_command(app);
   wtsim::apps::add_campaign_command(app);
   wtsim::apps::add_identify_command(app);
+  wtsim::apps::add_drive_command(app);
 #ifdef WTSIM_WITH_VIEW
   wtsim::apps::add_view_command(app);
 #endif

@@ -105,7 +105,6 @@ add_library(wtsim_config STATIC
   config/scenario.cpp
   config/drive_file.cpp
   config/drive_draft.cpp
-  config/drive_draft_eds.cpp
 )
 wtsim_layer(wtsim_config config)
 # canopen: the drive files are read into the CANopen master's node plans.

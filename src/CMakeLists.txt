@@ -76,6 +76,7 @@ add_library(wtsim_canopen STATIC
   canopen/drive_device.cpp
   canopen/master.cpp
   canopen/speed_loop.cpp
+  canopen/probe.cpp
 )
 wtsim_layer(wtsim_canopen canopen)
 target_link_libraries(wtsim_canopen PUBLIC wtsim_can)
@@ -105,6 +106,7 @@ add_library(wtsim_config STATIC
   config/yaml_reader.cpp
   config/scenario.cpp
   config/drive_file.cpp
+  config/drive_draft.cpp
 )
 wtsim_layer(wtsim_config config)
 # canopen: the drive files are read into the CANopen master's node plans.
@@ -149,6 +151,7 @@ add_executable(wtsim
   apps/analyze_command.cpp
   apps/simulate_command.cpp
   apps/campaign_command.cpp
+  apps/drive_command.cpp
 )
 target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
@@ -158,6 +161,9 @@ if(WTSIM_BUILD_REALTIME)  # wtsim view: the operator page for recorded runs and 
   target_sources(wtsim PRIVATE apps/view_command.cpp)
   target_compile_definitions(wtsim PRIVATE WTSIM_WITH_VIEW)
   target_link_libraries(wtsim PRIVATE wtsim_web)
+  # wtsim drive probe: a drive asked over SDO on SocketCAN
+  target_compile_definitions(wtsim PRIVATE WTSIM_WITH_PROBE)
+  target_link_libraries(wtsim PRIVATE wtsim_socketcan wtsim_rt)
 endif()
 install(TARGETS wtsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

@@ -49,12 +49,12 @@ int run(const Options& o) {
   emulator::EmulatorCore core(ec);
   const bench::BusConfig& bc = s.can;
   canopen::DriveDevice drive(bench::emulated_device_config(
-      bc.drive, bc.master_node, bc.drive_consumer_ms, ec.torque_limit_nm));
+      bc.drive, bc.master_node, bc.drive_consumer_ms, ec.torque_limit_nm, ec.inertia_kgm2));
   std::optional<canopen::DriveDevice> generator;
   const bool host_generator =
       bc.generator_mode != bench::GeneratorMode::kNone && bc.emulate_generator && bc.generator;
   if (host_generator) {
-    generator.emplace(bench::emulated_generator_config(bc, ec.torque_limit_nm));
+    generator.emplace(bench::emulated_generator_config(bc, ec.torque_limit_nm, ec.inertia_kgm2));
   }
   std::optional<model::Turbine> turbine;
   bench::GeneratorLaw law;

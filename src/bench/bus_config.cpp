@@ -87,7 +87,8 @@ std::optional<std::int8_t> take_eds_defaults(const canopen::Eds& eds, const cano
 
 canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t master_node,
                                                   std::uint16_t consumer_ms,
-                                                  std::optional<double> torque_limit_nm) {
+                                                  std::optional<double> torque_limit_nm,
+                                                  double shaft_inertia_kgm2) {
   const canopen::NodePlan& p = n.plan;
   canopen::DriveDeviceConfig c;
   c.node_id = p.node_id;
@@ -103,6 +104,10 @@ canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t
     if (const std::optional<std::int8_t> from_eds = take_eds_defaults(*n.eds, p, c)) e = from_eds;
   } else {
     c.accept_foreign_writes = true;
+    // wtsim's drive: CST, and its own speed loop in CSV and PV (to bring the shaft to speed).
+    c.drive.supported_modes = canopen::supported_mode_bit(canopen::kModeCst) |
+                              canopen::supported_mode_bit(canopen::kModeCsv) |
+                              canopen::supported_mode_bit(canopen::kModePv);
     if (p.identity) {
       c.identity.vendor_id = p.identity->vendor_id;
       c.identity.product_code = p.identity->product_code;
@@ -113,6 +118,7 @@ canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t
                                 ": the emulated drive needs a power of ten from 1e-6 to 1000");
   }
   c.velocity_exponent = *e;
+  c.speed_loop.inertia_kgm2 = shaft_inertia_kgm2;
   if (torque_limit_nm) {
     const double rated_nm = static_cast<double>(c.rated_torque_mnm) * 1e-3;
     const double permille = std::round(*torque_limit_nm / rated_nm * 1000.0);
@@ -127,11 +133,13 @@ canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t
 }
 
 canopen::DriveDeviceConfig emulated_generator_config(const BusConfig& b,
-                                                     std::optional<double> torque_limit_nm) {
+                                                     std::optional<double> torque_limit_nm,
+                                                     double shaft_inertia_kgm2) {
   if (!b.generator) throw std::invalid_argument("no generator drive file");
   const bool measured = b.generator_mode == GeneratorMode::kMeasured;
-  canopen::DriveDeviceConfig c = emulated_device_config(
-      *b.generator, b.master_node, measured ? 0 : b.drive_consumer_ms, torque_limit_nm);
+  canopen::DriveDeviceConfig c =
+      emulated_device_config(*b.generator, b.master_node, measured ? 0 : b.drive_consumer_ms,
+                             torque_limit_nm, shaft_inertia_kgm2);
   if (measured) c.fault_on_leaving_operational = false;
   return c;
 }

@@ -115,7 +115,8 @@ void EmulatorNode::on_sync(const can::Frame& f, std::int64_t now_ns) noexcept {
   for (std::size_t i = 0; i < count_; ++i) {
     Machine& m = machines_[i];
     if (m.device->torque_mode() != canopen::TorqueMode::kFollowTarget) continue;
-    if (m.local) continue;  // set above
+    if (m.local) continue;                 // set above
+    if (m.device->speed_mode()) continue;  // its speed loop's, at once (own_torques)
     (m.channel == emulator::kDrive ? drive_nm : generator_nm) = m.device->torque_command_nm();
     mask |= m.channel;
   }
@@ -153,7 +154,11 @@ void EmulatorNode::own_torques(std::int64_t now_ns) noexcept {
     Machine& m = machines_[i];
     switch (m.device->torque_mode()) {
       case canopen::TorqueMode::kFollowTarget:
-        break;  // on the delay line, from each SYNC
+        // The drive's own speed loop (CSV, PV) acts at once; a target torque is on the delay
+        // line, from each SYNC.
+        if (m.device->speed_mode())
+          core_.set_now(m.channel, m.device->speed_mode_torque(core_.speed(), now_ns), t);
+        break;
       case canopen::TorqueMode::kRampToZero:
         core_.set_now(m.channel, m.device->torque_command_nm(), t);
         break;

@@ -327,6 +327,7 @@ std::uint16_t Drive402::statusword() const noexcept {
   }
   if (signals_.internal_limit) sw |= kSwInternalLimit;
   if (enabled && cyclic_mode(mode_display_)) sw |= kSwFollowsCommand;
+  if (enabled && mode_display_ == kModePv && signals_.speed_zero) sw |= kSwFollowsCommand;
   return sw;
 }
 

@@ -38,6 +38,13 @@ constexpr std::uint16_t kTorqueSlope = 0x6087;
 constexpr std::uint16_t kSiUnitVelocity = 0x60A9;
 constexpr std::uint16_t kTorqueOffset = 0x60B2;
 constexpr std::uint16_t kSupportedModes = 0x6502;
+constexpr std::uint16_t kVelocityWindow = 0x606D;
+constexpr std::uint16_t kVelocityWindowTime = 0x606E;
+constexpr std::uint16_t kVelocityThreshold = 0x606F;
+constexpr std::uint16_t kVelocityThresholdTime = 0x6070;
+constexpr std::uint16_t kProfileAcceleration = 0x6083;
+constexpr std::uint16_t kProfileDeceleration = 0x6084;
+constexpr std::uint16_t kTargetVelocity = 0x60FF;
 }  // namespace obj
 
 // CiA 301 emergency codes for a PDO of the wrong length.
@@ -295,6 +302,25 @@ ObjectDictionary build_dictionary(const DriveDeviceConfig& c, std::vector<std::s
   od.add_var(obj::kTorqueOffset, var("Torque offset", DataType::kInteger16, Access::kRww, true));
   od.add_var(obj::kSupportedModes, var("Supported drive modes", DataType::kUnsigned32, Access::kRo,
                                        false, c.drive.supported_modes));
+  // The velocity modes, in 0x606C's unit: 1 min^-1 windows, 100 rad/s^2 profile ramps.
+  const double per_rpm = std::pow(10.0, -static_cast<double>(c.velocity_exponent));
+  const auto rpm_units = static_cast<std::int64_t>(std::min(65535.0, std::round(per_rpm)));
+  const auto ramp_units =
+      static_cast<std::int64_t>(std::round(100.0 * 60.0 / (2.0 * std::numbers::pi) * per_rpm));
+  od.add_var(obj::kVelocityWindow,
+             var("Velocity window", DataType::kUnsigned16, Access::kRw, false, rpm_units));
+  od.add_var(obj::kVelocityWindowTime,
+             var("Velocity window time", DataType::kUnsigned16, Access::kRw, false, 100));
+  od.add_var(obj::kVelocityThreshold,
+             var("Velocity threshold", DataType::kUnsigned16, Access::kRw, false, rpm_units));
+  od.add_var(obj::kVelocityThresholdTime,
+             var("Velocity threshold time", DataType::kUnsigned16, Access::kRw, false, 100));
+  od.add_var(obj::kProfileAcceleration,
+             var("Profile acceleration", DataType::kUnsigned32, Access::kRw, false, ramp_units));
+  od.add_var(obj::kProfileDeceleration,
+             var("Profile deceleration", DataType::kUnsigned32, Access::kRw, false, ramp_units));
+  od.add_var(obj::kTargetVelocity,
+             var("Target velocity", DataType::kInteger32, Access::kRww, true));
   return od;
 }
 
@@ -357,6 +383,7 @@ void validate(const DriveDeviceConfig& c) {
     throw std::invalid_argument(where + "heartbeat_consumer (0x1016) monitors the node itself");
   if (c.sdo_timeout_ns <= 0) throw std::invalid_argument(where + "sdo_timeout_ns must be above 0");
   validate(c.drive);
+  validate(c.speed_loop);
   if ((c.drive.supported_modes & supported_mode_bit(kModeCst)) == 0)
     throw std::invalid_argument(where + "the supported modes (0x6502) must include CST (10)");
 }
@@ -374,7 +401,8 @@ DriveDevice::DriveDevice(const DriveDeviceConfig& c)
       sdo_(od_, c.sdo_timeout_ns),
       nmt_(c.node_id),
       producer_(c.node_id),
-      drive_(c.drive) {
+      drive_(c.drive),
+      speed_loop_(c.speed_loop) {
   // (A twin's EDS may lack the optional objects: a hook only where the entry is.)
   const auto hook = [this](std::uint16_t index, std::uint8_t sub, WriteHook::Fn fn) {
     if (od_.find(index, sub) != nullptr) od_.set_write_hook(index, sub, WriteHook{fn, this});
@@ -807,6 +835,12 @@ void DriveDevice::update_command(std::int64_t now_ns) noexcept {
   switch (drive_.torque_mode()) {
     case TorqueMode::kFollowTarget: {
       ramping_ = false;
+      if (speed_mode()) {  // the speed loop's torque, as of its last step
+        command_nm_ = speed_active_ ? speed_loop_.torque() : command_nm_;
+        limited_ = speed_active_ && speed_loop_.limited();
+        return;
+      }
+      speed_active_ = false;
       if (drive_.mode_display() != kModeCst) {
         command_nm_ = 0.0;
         return;
@@ -846,9 +880,62 @@ void DriveDevice::update_command(std::int64_t now_ns) noexcept {
     }
     case TorqueMode::kOff:
       ramping_ = false;
+      speed_active_ = false;
       command_nm_ = 0.0;
       return;
   }
+}
+
+// ---- the velocity modes ----
+
+bool DriveDevice::speed_mode() const noexcept {
+  const std::int8_t m = drive_.mode_display();
+  return drive_.torque_mode() == TorqueMode::kFollowTarget && (m == kModeCsv || m == kModePv);
+}
+
+double DriveDevice::speed_mode_torque(double speed_radps, std::int64_t now_ns) noexcept {
+  if (!speed_mode()) {
+    speed_active_ = false;
+    return command_nm_;
+  }
+  now_ns_ = now_ns;
+  const double unit = velocity_unit_radps();  // rad/s per 0x606C count
+  const auto u16 = [this](std::uint16_t index) { return od_.value<std::uint16_t>(index, 0); };
+  const auto u32 = [this](std::uint16_t index) { return od_.value<std::uint32_t>(index, 0); };
+  const double target = od_.value<std::int32_t>(obj::kTargetVelocity, 0) * unit;
+  std::int64_t dt = now_ns - speed_step_ns_;
+  const double max_permille =
+      has_max_torque_ ? static_cast<double>(od_.value<std::uint16_t>(obj::kMaxTorque, 0)) : 32767.0;
+  (void)speed_loop_.set_torque_limit(max_permille * nm_per_permille_);  // before a reset's preset
+  if (!speed_active_) {
+    // Entering a velocity mode: bumpless from the torque in force, the profile from the speed.
+    speed_active_ = true;
+    speed_loop_.reset(speed_radps, command_nm_);
+    profile_.reset(speed_radps);
+    constexpr std::int64_t kMs = 1'000'000;
+    speed_status_ = SpeedStatus(SpeedStatusConfig{
+        u16(obj::kVelocityWindow) * unit, u16(obj::kVelocityWindowTime) * kMs,
+        u16(obj::kVelocityThreshold) * unit, u16(obj::kVelocityThresholdTime) * kMs});
+    dt = 0;
+  }
+  speed_step_ns_ = now_ns;
+  double reference = target;  // CSV: 0x60FF as received
+  if (drive_.mode_display() == kModePv) {
+    // PV: 0x60FF through the profile at 0x6083 / 0x6084 (0x606C units per second).
+    const VelocityProfileConfig limits{u32(obj::kProfileAcceleration) * unit,
+                                       u32(obj::kProfileDeceleration) * unit};
+    if (limits.acceleration_radps2 != profile_.limits().acceleration_radps2 ||
+        limits.deceleration_radps2 != profile_.limits().deceleration_radps2)
+      (void)profile_.set_limits(limits);  // refused (kept) when 0
+    if (target != profile_.target()) (void)profile_.set_target(target);
+    reference = profile_.step(dt);
+  }
+  const double torque = speed_loop_.step(reference, speed_radps, dt);
+  speed_status_.update(speed_radps, target, dt);
+  signals_.target_reached = drive_.mode_display() == kModePv && speed_status_.target_reached();
+  signals_.speed_zero = speed_status_.speed_zero();
+  update(now_ns);  // the command, bit 11, and the statusword
+  return torque;
 }
 
 void DriveDevice::publish() noexcept {
@@ -860,6 +947,7 @@ void DriveDevice::publish() noexcept {
     send_emcy(emcy_code::kNoError, 0, {});
   }
   signals_.internal_limit = limited_;
+  if (!speed_active_) signals_.target_reached = signals_.speed_zero = false;
   drive_.set_signals(signals_);
   const std::uint16_t sw = statusword();
   (void)od_.set<std::uint16_t>(obj::kStatusword, 0, sw);

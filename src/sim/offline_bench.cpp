@@ -119,10 +119,12 @@ class CanopenBus {
         master_(bench::master_config(s.can)),
         node_(core, master_, frames_.controller(), s.can.generator_mode),
         drive_(bench::emulated_device_config(s.can.drive, s.can.master_node,
-                                             s.can.drive_consumer_ms, s.emulator.torque_limit_nm)) {
+                                             s.can.drive_consumer_ms, s.emulator.torque_limit_nm,
+                                             s.emulator.inertia_kgm2)) {
     const bench::GeneratorMode mode = s.can.generator_mode;
     if (mode != bench::GeneratorMode::kNone && s.can.emulate_generator) {
-      generator_.emplace(bench::emulated_generator_config(s.can, s.emulator.torque_limit_nm));
+      generator_.emplace(bench::emulated_generator_config(s.can, s.emulator.torque_limit_nm,
+                                                          s.emulator.inertia_kgm2));
     }
     bench::GeneratorLaw law;
     if (mode == bench::GeneratorMode::kMeasured) law = {&generator_law, turbine};

@@ -10,7 +10,8 @@ files), emulator.json/.rc. Checked against CiA 301 and the emulated drives' own 
 (config/drives/wtsim-emulated*.yaml: 100 N m, 0.001 min^-1, 4000 per thousand, heartbeat 100 ms),
 not against what the probe printed:
   - both probes exit 0 and write a drive file with those values, the default PDO mapping and the
-    one SDO write 0x1016:01 = 0x0010012C (the master, node 16, 300 ms); spin-up "none" (CST only);
+    one SDO write 0x1016:01 = 0x0010012C (the master, node 16, 300 ms); spin-up CSV (0x6502 =
+    0x304: CST, CSV, PV);
   - in the probe phase, every frame to a node is an SDO upload request (0x40), an upload segment
     request (0x60/0x70) or an abort (0x80): no download, no NMT command at all;
   - node 9 (nobody) gives one line naming the node, exit status non-zero;
@@ -77,7 +78,7 @@ def check_file(out, name, node, label):
     check(len(writes) == 1 and writes[0].get("index") == 0x1016 and
           writes[0].get("subindex") == 1 and writes[0].get("value") == 0x0010012C,
           f"{label}: sdo_writes {writes} is 0x1016:01 = 0x0010012C alone")
-    check("spin-up: none" in text, f"{label}: spin-up none (0x6502 = 0x200, CST only)")
+    check("spin-up: CSV (mode 9)" in text, f"{label}: spin-up CSV (0x6502 = 0x304)")
     check(doc.get("identity") == {"vendor_id": 0, "product_code": 0},
           f"{label}: identity {doc.get('identity')} (0x1018:01/02 = 0)")
 

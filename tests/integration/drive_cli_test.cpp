@@ -55,7 +55,7 @@ TEST(DriveCli, FromEdsWithoutOutPrintsTheDraft) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("node_id: 1\n"));
   EXPECT_THAT(r.out, HasSubstr("pdo_mapping: default"));
-  EXPECT_THAT(r.err, HasSubstr("spin-up: none"));
+  EXPECT_THAT(r.err, HasSubstr("spin-up: CSV (mode 9)"));  // 0x6502 = 0x304
 }
 
 TEST(DriveCli, BadFlagsAndFilesExitNonZeroNamingThem) {

@@ -6,8 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <limits>
 #include <optional>
 #include <string>
@@ -601,6 +603,65 @@ TEST(BenchNodes, WithoutGeneratorOnlyTheDriveIsOnTheBusAndTakesTheNetCommand) {
       }
     }
   }
+}
+
+// ---- the emulated drive's own speed loop on the shaft (CSV: a spin-up's mode) ----
+
+// wtsim's emulated drive (emulated_device_config: 0x6502 = CST, CSV, PV) behind the EmulatorNode,
+// driven by hand-written CiA 301/402 frames as a master that is not wtsim's would: CSV selected
+// by SDO, 0x60FF by SDO, the 402 walk in RPDO1, SYNC every 40 ms. The shaft (EmulatorCore, J_s
+// 0.72, at rest) follows the target in the drive's speed loop, its torque in effect at once
+// (not on the command delay line), within the drive's 0x6072.
+TEST(EmulatorNodeSpeedLoop, CsvBringsTheShaftFromRestToTheTargetVelocity) {
+  config::Scenario s = config::load_scenario(source("config/scenarios/table1.yaml"));
+  emulator::EmulatorConfig ec = sim::emulator_config(s, sim::initial_operating_point(s));
+  ec.initial_speed_radps = 0.0;
+  emulator::EmulatorCore core(ec);
+  canopen::DriveDevice drive(bench::emulated_device_config(s.can.drive, s.can.master_node, 0,
+                                                           std::nullopt, ec.inertia_kgm2));
+  can::InProcessFrameBus bus;
+  bench::EmulatorNode node(core, drive, nullptr, bus.drive(), 0);
+  std::int64_t now = 0;
+  node.power_on(now);
+  can::Frame f;
+  std::int64_t rx = 0;
+  auto send = [&](std::uint32_t id, std::initializer_list<std::uint8_t> b) {
+    can::Frame out;
+    out.id = id;
+    out.len = static_cast<std::uint8_t>(b.size());
+    std::size_t i = 0;
+    for (const std::uint8_t x : b) out.data[i++] = x;
+    ASSERT_EQ(bus.controller().send(out), can::SendStatus::kOk);
+    node.pump(now, [&] { return now; });
+    while (bus.controller().receive(f, 0, rx) == can::RecvStatus::kMessage) {
+    }
+  };
+  const double count = drive.velocity_unit_radps();                           // 0.001 min^-1
+  const auto target = static_cast<std::uint32_t>(std::lround(50.0 / count));  // 50 rad/s
+  send(0x601, {0x2F, 0x60, 0x60, 0x00, 9, 0, 0, 0});                          // 6060 = 9 (CSV)
+  send(0x601, {0x23, 0xFF, 0x60, 0x00, static_cast<std::uint8_t>(target),
+               static_cast<std::uint8_t>(target >> 8), static_cast<std::uint8_t>(target >> 16),
+               static_cast<std::uint8_t>(target >> 24)});
+  send(0x000, {0x01, 0x01});  // NMT start
+  double peak = 0.0;
+  for (int k = 0; k < 200; ++k) {  // 8 s
+    const std::uint16_t cw = k == 0 ? 0x06 : k == 1 ? 0x07 : 0x0F;
+    send(0x201, {static_cast<std::uint8_t>(cw), 0, 0, 0});
+    send(0x080, {});
+    for (int ms = 10; ms <= 40; ms += 10) {  // the physics between SYNCs, at 10 ms polls
+      now += 10'000'000;
+      node.poll(now);
+      peak = std::max(peak, std::abs(core.drive_torque()));
+    }
+  }
+  ASSERT_EQ(drive.drive_state(), canopen::DriveState::kOperationEnabled);
+  EXPECT_TRUE(drive.speed_mode());
+  // 0x6072 of the drive file: 4000 ‰ of 100 N·m. 50 rad/s on 0.72 kg·m² within 8 s needs
+  // 4.5 N·m on average: the loop is well inside it, and settles on the target.
+  EXPECT_LE(peak, 400.0);
+  EXPECT_GT(peak, 0.72 * 50.0 / 8.0);
+  EXPECT_NEAR(core.speed(), 50.0, 0.05);
+  EXPECT_EQ(node.stats().watchdog_trips, 0u);
 }
 
 }  // namespace

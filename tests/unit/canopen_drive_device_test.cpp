@@ -1060,5 +1060,160 @@ TEST_F(DriveDeviceTest, TakingAForeignWriteDoesNotAllocate) {
   EXPECT_EQ(drain().size(), 1u);
 }
 
+// ---- the velocity modes: the drive's own speed loop (CSV 9, PV 3) ----
+
+// Little-endian bytes of an SDO expedited download of 4 bytes.
+Bytes download32(std::uint16_t index, std::uint8_t sub, std::uint32_t v) {
+  return {0x23,
+          static_cast<std::uint8_t>(index),
+          static_cast<std::uint8_t>(index >> 8),
+          sub,
+          static_cast<std::uint8_t>(v),
+          static_cast<std::uint8_t>(v >> 8),
+          static_cast<std::uint8_t>(v >> 16),
+          static_cast<std::uint8_t>(v >> 24)};
+}
+
+// The shaft the speed loop drives, integrated here on its own: J dω/dt = T, the torque held
+// over each 1 ms step (exact for a held torque).
+struct Shaft {
+  double inertia = 0.5;
+  double speed = 0.0;
+  void advance(double torque_nm, double dt_s) { speed += torque_nm / inertia * dt_s; }
+};
+
+class DriveDeviceSpeedTest : public DriveDeviceTest {
+ protected:
+  static constexpr double kCount = 2.0 * std::numbers::pi / 60.0 * 1e-3;  // rad/s per 0x606C
+  void SetUp() override {
+    DriveDeviceConfig c = test_config();  // 20 N·m rated, 0x6072 = 1000 ‰: ±20 N·m
+    c.speed_loop.inertia_kgm2 = shaft.inertia;
+    c.drive.supported_modes = 0x304;  // CST, CSV, PV
+    make(c);
+    power_on();
+  }
+  // Mode m by SDO, NMT start, the 402 walk in RPDO1 (target torque 0) to Operation enabled.
+  void enable_in(std::int8_t m) {
+    sdo_ok({0x2F, 0x60, 0x60, 0x00, static_cast<std::uint8_t>(m), 0, 0, 0});
+    ASSERT_TRUE(nmt(0x01).empty());
+    for (const std::uint16_t cw : {0x06, 0x07, 0x0F}) {
+      rpdo1(cw, 0);
+      (void)sync();
+    }
+    ASSERT_EQ(dev->drive_state(), DriveState::kOperationEnabled);
+    ASSERT_TRUE(dev->speed_mode());
+  }
+  // `seconds` of 1 ms physics steps: the device's loop on the shaft's speed, then the shaft.
+  void run(double seconds, double* peak_torque = nullptr) {
+    const int steps = static_cast<int>(std::lround(seconds * 1000.0));
+    for (int i = 0; i < steps; ++i) {
+      t += kMs;
+      const double torque = dev->speed_mode_torque(shaft.speed, t);
+      if (peak_torque) *peak_torque = std::max(*peak_torque, std::abs(torque));
+      shaft.advance(torque, 1e-3);
+    }
+  }
+  Shaft shaft;
+};
+
+TEST_F(DriveDeviceSpeedTest, SaysItHasCstCsvAndPvAndRefusesTheRest) {
+  // 0x6502 = 0x304: bit 2 PV, bit 8 CSV, bit 9 CST (CiA 402).
+  EXPECT_EQ(sdo({0x40, 0x02, 0x65, 0x00, 0, 0, 0, 0}),
+            (Bytes{0x43, 0x02, 0x65, 0x00, 0x04, 0x03, 0x00, 0x00}));
+  sdo_ok({0x2F, 0x60, 0x60, 0x00, 9, 0, 0, 0});
+  sdo_ok({0x2F, 0x60, 0x60, 0x00, 3, 0, 0, 0});
+  // CSP (8) is not supported: 0x06090030.
+  EXPECT_EQ(sdo({0x2F, 0x60, 0x60, 0x00, 8, 0, 0, 0}),
+            (Bytes{0x80, 0x60, 0x60, 0x00, 0x30, 0x00, 0x09, 0x06}));
+}
+
+TEST_F(DriveDeviceSpeedTest, CsvFollowsTheTargetVelocityWithinItsTorqueLimit) {
+  // RPDO2 remapped to 0x60FF by the standard sequence, in pre-operational.
+  sdo_ok(download32(0x1401, 1, 0x80000301));
+  sdo_ok({0x2F, 0x01, 0x16, 0x00, 0, 0, 0, 0});
+  sdo_ok(download32(0x1601, 1, 0x60FF0020));
+  sdo_ok({0x2F, 0x01, 0x16, 0x00, 1, 0, 0, 0});
+  sdo_ok(download32(0x1401, 1, 0x00000301));
+  enable_in(9);
+  const auto target = static_cast<std::int32_t>(std::lround(100.0 / kCount));  // 100 rad/s
+  auto rpdo2 = [&](std::int32_t v) {
+    const auto u = static_cast<std::uint32_t>(v);
+    send(0x301, {static_cast<std::uint8_t>(u), static_cast<std::uint8_t>(u >> 8),
+                 static_cast<std::uint8_t>(u >> 16), static_cast<std::uint8_t>(u >> 24)});
+    (void)sync();  // synchronous: in effect from the next SYNC
+  };
+  rpdo2(target);
+  double peak = 0.0;
+  bool limited_seen = false;
+  for (int k = 0; k < 150; ++k) {  // 6 s of 40 ms cycles
+    run(0.04, &peak);
+    if ((dev->statusword() & 0x0800) != 0) limited_seen = true;
+    rpdo2(target);
+  }
+  // 100 rad/s on 0.5 kg·m² at ±20 N·m takes at least 2.5 s; the loop then settles on it.
+  EXPECT_LE(peak, 20.0 + 1e-9);
+  EXPECT_TRUE(limited_seen);  // bit 11 while at the limit
+  EXPECT_NEAR(shaft.speed, 100.0, 0.05);
+  EXPECT_NEAR(dev->torque_command_nm(), 0.0, 0.05);  // no friction: no torque to hold it
+  EXPECT_EQ(dev->statusword() & 0x0800, 0);
+}
+
+TEST_F(DriveDeviceSpeedTest, PvRampsAtItsProfileAccelerationAndSaysWhenItIsThere) {
+  // 0x6083 = 0x6084 = 20 rad/s² in 0x606C units per second; 0x60FF = 50 rad/s.
+  const auto ramp = static_cast<std::uint32_t>(std::lround(20.0 / kCount));
+  sdo_ok(download32(0x6083, 0, ramp));
+  sdo_ok(download32(0x6084, 0, ramp));
+  enable_in(3);
+  sdo_ok(download32(0x60FF, 0, static_cast<std::uint32_t>(std::lround(50.0 / kCount))));
+  // The reference is 20 t up to 50 rad/s at 2.5 s; the PI (ζ = 1, ω_c = 2π·2 Hz) follows a ramp
+  // with a lag of at most 2ζ·a/ω_c = 3.2 rad/s (no friction: 0 once it has settled).
+  const double lag = 2.0 * 20.0 / (2.0 * std::numbers::pi * 2.0);
+  for (int k = 1; k <= 20; ++k) {
+    run(0.1);
+    const double ts = 0.1 * k;
+    EXPECT_LE(shaft.speed, 20.0 * ts + 0.05) << ts;
+    EXPECT_GE(shaft.speed, 20.0 * ts - lag - 0.05) << ts;
+  }
+  EXPECT_EQ(sync_statusword() & 0x0400, 0);  // not there yet: bit 10 clear
+  run(2.0);
+  EXPECT_NEAR(shaft.speed, 50.0, 0.3);
+  // Within 0x606D (1 min⁻¹) for 0x606E (100 ms): bit 10 "target reached"; bit 12 clear.
+  std::uint16_t sw = sync_statusword();
+  EXPECT_EQ(sw & 0x0400, 0x0400);
+  EXPECT_EQ(sw & 0x1000, 0);
+  // To rest: 0x60FF = 0, down at 0x6084; within 0x606F for 0x6070: bit 12 "speed is 0".
+  sdo_ok(download32(0x60FF, 0, 0));
+  run(4.0);
+  EXPECT_NEAR(shaft.speed, 0.0, 0.1);
+  sw = sync_statusword();
+  EXPECT_EQ(sw & 0x1000, 0x1000);
+  EXPECT_EQ(sw & 0x0400, 0x0400);  // and 0 is its target
+}
+
+TEST_F(DriveDeviceSpeedTest, EnteringAVelocityModeIsBumpless) {
+  // In CST at 250 ‰ (5 N·m), then 0x6060 = 9 by SDO with 0x60FF at the present speed: the speed
+  // loop starts from the torque in force.
+  sdo_ok({0x2F, 0x60, 0x60, 0x00, 10, 0, 0, 0});
+  ASSERT_TRUE(nmt(0x01).empty());
+  for (const std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
+    rpdo1(cw, 250);
+    (void)sync();
+  }
+  ASSERT_DOUBLE_EQ(dev->torque_command_nm(), 5.0);
+  const std::int32_t counts = 286479;  // 30.0 rad/s, rounded to 0x606C's count
+  sdo_ok(download32(0x60FF, 0, static_cast<std::uint32_t>(counts)));
+  sdo_ok({0x2F, 0x60, 0x60, 0x00, 9, 0, 0, 0});
+  ASSERT_TRUE(dev->speed_mode());
+  t += kMs;
+  EXPECT_DOUBLE_EQ(dev->speed_mode_torque(counts * dev->velocity_unit_radps(), t), 5.0);
+}
+
+TEST_F(DriveDeviceSpeedTest, TheSpeedLoopDoesNotAllocate) {
+  enable_in(9);
+  const test::AllocationGuard guard;
+  run(1.0);
+  EXPECT_EQ(guard.count(), 0u);
+}
+
 }  // namespace
 }  // namespace wtsim::canopen

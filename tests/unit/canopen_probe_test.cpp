@@ -126,7 +126,7 @@ TEST(canopen_Probe, ReadsTheEmulatedDriveAsTheStandardAndItsDriveFileSay) {
   EXPECT_EQ(value(0x1000, 0), 0x00020192u);  // CiA 402, servo drive
   EXPECT_EQ(value(0x6076, 0), 100000u);      // 100 N m (wtsim-emulated.yaml)
   EXPECT_EQ(value(0x60A9, 0), 0xFDB44700u);  // 10^-3 min^-1
-  EXPECT_EQ(value(0x6502, 0), 0x200u);       // CST only
+  EXPECT_EQ(value(0x6502, 0), 0x304u);       // CST, CSV, PV
   EXPECT_EQ(value(0x6072, 0), 4000u);        // max_torque_permille
   EXPECT_EQ(value(0x1017, 0), 100u);
   EXPECT_EQ(value(0x1016, 1), (16u << 16) | 300u);
@@ -178,7 +178,7 @@ TEST(canopen_Probe, ItsDraftLoadsAndIsTheEmulatedDrivesFile) {
   EXPECT_EQ(p.sdo_writes[0].subindex, 1);
   EXPECT_EQ(p.sdo_writes[0].value, 0x0010012Cu);
   EXPECT_EQ(f.name, "wtsim emulated drive");
-  EXPECT_THAT(d.text, HasSubstr("spin-up: none"));
+  EXPECT_THAT(d.text, HasSubstr("spin-up: CSV (mode 9)"));
   EXPECT_THAT(d.text, HasSubstr("pdo_mapping: default"));
   EXPECT_THAT(d.text, HasSubstr("NOT FOUND: 0x60C2:01"));
   EXPECT_NO_THROW(validate(p));

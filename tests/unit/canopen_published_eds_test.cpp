@@ -710,12 +710,12 @@ TEST(CanopenPublishedEds, ADriftedEdsFails) {
   EXPECT_TRUE(fails(with_key(text, "1008", "DefaultValue", "another drive")));
   EXPECT_TRUE(fails(with_key(text, "1018", "SubNumber", "4")));
   // An object the device has, left out of the list (its section then is in no list either).
-  std::string missing = with_key(text, "OptionalObjects", "SupportedObjects", "36");
-  missing.erase(missing.find("37=0x6502\n"), 10);
+  std::string missing = with_key(text, "OptionalObjects", "SupportedObjects", "43");
+  missing.erase(missing.find("44=0x6502\n"), 10);
   EXPECT_TRUE(fails(missing));
   // An object the device lacks.
-  std::string extra = with_key(text, "OptionalObjects", "SupportedObjects", "38");
-  extra.replace(extra.find("37=0x6502\n"), 10, "37=0x6502\n38=0x6064\n");
+  std::string extra = with_key(text, "OptionalObjects", "SupportedObjects", "45");
+  extra.replace(extra.find("44=0x6502\n"), 10, "44=0x6502\n45=0x6064\n");
   extra +=
       "\n[6064]\nParameterName=Position actual value\nObjectType=0x7\nDataType=0x0004\n"
       "AccessType=ro\nDefaultValue=0\nPDOMapping=1\n";

@@ -177,9 +177,8 @@ TEST(DriveDraft, WtsimsOwnEdsGivesTheEmulatedDrivesFile) {
   EXPECT_EQ(p.sdo_writes[0].index, 0x1016);
   EXPECT_EQ(p.sdo_writes[0].value, 0x0010012Cu);
   EXPECT_EQ(f.name, "wtsim emulated drive");
-  // 0x6502 = 0x200, CST only: no spin-up mode.
-  EXPECT_THAT(d.text, HasSubstr("spin-up: none"));
-  EXPECT_THAT(d.text, HasSubstr("neither bit 8 (CSV) nor bit 2 (PV)"));
+  // 0x6502 = 0x304, CST, CSV and PV (its own speed loop): the spin-up in CSV.
+  EXPECT_THAT(d.text, HasSubstr("spin-up: CSV (mode 9)"));
   EXPECT_THAT(d.text, HasSubstr("pdo_mapping: default"));
   EXPECT_THAT(d.text, HasSubstr("NOT FOUND: 0x60C2:01 (interpolation time period) does not exist"));
   EXPECT_THAT(d.text, HasSubstr("NOT FOUND: 0x6007 (abort connection option) does not exist"));

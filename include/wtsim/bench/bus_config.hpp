@@ -62,7 +62,8 @@ inline constexpr std::size_t kGeneratorIndex = 1;
 // torque_limit_nm as ‰ of the rated torque, when given), the 0x606C unit (a power of ten of
 // min⁻¹, in 0x60A9), 0x1017 = the producer time, the identity when the plan checks one, and a
 // heartbeat consumer (0x1016:01) of the master with consumer_ms (0: none). The device name
-// (0x1008) is the emulated drive's, the same on every node (config/can/wtsim-drive.eds). It takes
+// (0x1008) is the emulated drive's, the same on every node (config/can/wtsim-drive.eds); 0x6502
+// says CST, CSV and PV (its own speed loop, to bring the shaft to speed). It takes
 // the writes its dictionary cannot hold (DriveDeviceConfig::accept_foreign_writes): a drive file
 // written for a real drive runs on it, and its owner says which writes had no effect.
 //
@@ -76,16 +77,19 @@ inline constexpr std::size_t kGeneratorIndex = 1;
 // consumer_ms and torque_limit_nm still apply (the emulation's watchdog of the master and its
 // torque limit, when the scenario sets them).
 //
-// Throws std::invalid_argument when no emulated drive can be that one.
+// Its speed loop (CSV, PV) is tuned to shaft_inertia_kgm2, as a drive's commissioning tunes it
+// to its shaft. Throws std::invalid_argument when no emulated drive can be that one.
 canopen::DriveDeviceConfig emulated_device_config(const BusNode& n, std::uint8_t master_node,
                                                   std::uint16_t consumer_ms,
-                                                  std::optional<double> torque_limit_nm = {});
+                                                  std::optional<double> torque_limit_nm = {},
+                                                  double shaft_inertia_kgm2 = 1.0);
 
 // The generator's emulated drive (b.generator): emulated_device_config() of it; a measured one
 // (run by its own controller, EmulatorNode) neither watches the master's heartbeat nor faults
 // when the master takes it out of NMT operational (its own controller keeps its power stage).
 canopen::DriveDeviceConfig emulated_generator_config(const BusConfig& b,
-                                                     std::optional<double> torque_limit_nm = {});
+                                                     std::optional<double> torque_limit_nm = {},
+                                                     double shaft_inertia_kgm2 = 1.0);
 
 // What an emulated drive took without effect (the writes its dictionary cannot hold) and what its
 // twin's EDS has that it left out, one line per object, for its owner to say once (the offline

@@ -11,8 +11,9 @@
 //               TPDOs withheld.
 //   otherwise   frames go to every device (each takes what is its own); each call ends with the
 //               devices' timers (poll) and their torque when they act on their own: a stop ramp
-//               or a fault reaction (CiA 402 quick stop / fault reaction, at 0x6087) and a power
-//               stage off act at once (EmulatorCore::set_now).
+//               or a fault reaction (CiA 402 quick stop / fault reaction, at 0x6087), the
+//               drive's own speed loop in CSV or PV (DriveDevice::speed_mode_torque, at the
+//               shaft's speed) and a power stage off act at once (EmulatorCore::set_now).
 //
 // A measured generator (GeneratorMode::kMeasured) has its own controller here, the equipment
 // under test: the device runs under local control (its controlword and target set here, not by

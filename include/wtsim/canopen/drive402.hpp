@@ -62,7 +62,8 @@
 // warning (owner), bit 9 remote (always 1: the controlword is always processed), bit 10 target
 // reached (owner, in Operation enabled; and the finished quick stop with option 5..8), bit 11
 // internal limit active (owner), bit 12 in CSP/CSV/CST "drive follows the command value" (1 in
-// Operation enabled). Bits 8, 13, 14, 15 are 0.
+// Operation enabled), in profile velocity (3) "speed is 0" (owner's speed_zero, in Operation
+// enabled). Bits 8, 13, 14, 15 are 0.
 //
 // Modes: 0x6060 is refused (the caller answers SDO abort 0x06090030) unless its bit in the
 // supported modes 0x6502 (mode m ≥ 1 is bit m − 1: CSP 8 bit 7, CSV 9 bit 8, CST 10 bit 9) is set;
@@ -125,6 +126,7 @@ std::uint16_t statusword_state_bits(DriveState s) noexcept;
 // Real-time safe. The state a statusword reports; nullopt when it matches no row of the table.
 std::optional<DriveState> decode_statusword(std::uint16_t sw) noexcept;
 
+inline constexpr std::int8_t kModePv = 3;
 inline constexpr std::int8_t kModeCsp = 8;
 inline constexpr std::int8_t kModeCsv = 9;
 inline constexpr std::int8_t kModeCst = 10;
@@ -155,6 +157,7 @@ struct DriveSignals {
   bool warning = false;
   bool target_reached = false;
   bool internal_limit = false;
+  bool speed_zero = false;  // profile velocity (mode 3): statusword bit 12 "speed is 0"
 };
 
 // The result of one input.

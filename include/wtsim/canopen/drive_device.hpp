@@ -46,7 +46,13 @@
 //                                        0x47 minute, CiA 303-2 codes); default 0xFDB44700 =
 //                                        10^-3 min^-1 (si_unit_velocity_rpm()).
 //   0x60B2 torque offset      i16 rww P  per thousand of 0x6076, added to the target in CST
-//   0x6502 supported modes    u32 ro     config (default 0x200: CST only)
+//   0x6502 supported modes    u32 ro     config (default 0x200: CST only; wtsim's emulated drives
+//                                        0x304: CST, CSV and PV)
+//   0x606D velocity window    u16 rw     0x606C units (default: 1 min^-1); 0x606E its time, ms
+//   0x606F velocity threshold u16 rw     0x606C units (default: 1 min^-1); 0x6070 its time, ms
+//   0x6083 profile accel.     u32 rw     0x606C units per second (default: 100 rad/s^2)
+//   0x6084 profile decel.     u32 rw     0x606C units per second (default: 100 rad/s^2)
+//   0x60FF target velocity    i32 rww P  0x606C units
 // (P: PDO-mappable.) Default mapping, as a drive ships: RPDO1 (0x200 + id, type 1) = 0x6040,
 // 0x6071; TPDO1 (0x180 + id, type 1) = 0x6041, 0x606C, 0x6077; PDOs 2..4 not valid, empty,
 // type 1, on the predefined COB-IDs. Remapping (the standard sequence) only in pre-operational;
@@ -139,6 +145,18 @@
 //   or leaving NMT operational with the power stage on, faults a locally run drive too; the
 //   local side leaves the fault as the bus would, by a rising edge of bit 7 (local_command).
 //
+// ---- The velocity modes: the drive's own speed loop ----
+//
+//   In Operation enabled with mode display 9 (CSV) or 3 (PV) the torque is the drive's own PI
+//   speed loop (SpeedLoop, speed_loop.hpp: bandwidth and inertia from the config, the torque
+//   limited to ±0x6072), on the speed the owner gives speed_mode_torque() at its physics rate,
+//   in effect at once (a drive's inner loop, not the converter's command path). Its reference:
+//   CSV, 0x60FF as received (an RPDO every SYNC, or an SDO); PV, 0x60FF through the profile
+//   (VelocityProfile: 0x6083 up, 0x6084 down), with statusword bit 10 "target reached" (the speed
+//   within 0x606D for 0x606E ms) and bit 12 "speed is 0" (within 0x606F for 0x6070 ms). Entering
+//   a velocity mode starts the loop bumplessly from the torque in force and the profile from the
+//   speed; 0x606D..0x6070 are read then. Bit 11 is set while the loop is at the torque limit.
+//
 // ---- The twin of a drive: its own EDS ----
 //
 //   DriveDeviceConfig::eds set: the dictionary is the EDS's, not the one above: its objects,
@@ -186,6 +204,7 @@
 #include "wtsim/canopen/object_dictionary.hpp"
 #include "wtsim/canopen/pdo.hpp"
 #include "wtsim/canopen/sdo.hpp"
+#include "wtsim/canopen/speed_loop.hpp"
 
 namespace wtsim::canopen {
 
@@ -203,6 +222,8 @@ struct DriveDeviceConfig {
   // 0x6502 (must include CST; the device makes torque in CST only), the power-on 0x6060 (default
   // 0: the master selects CST), 0x605A, 0x605E.
   Drive402Config drive{supported_mode_bit(kModeCst), 0, 2, 2};
+  // The velocity modes' speed loop (torque_limit_nm is 0x6072's, set at every step).
+  SpeedLoopConfig speed_loop{1.0, 2.0, 1.0, 0.0, 10'000'000};
   std::uint32_t torque_slope_permille_per_s = 10'000;  // 0x6087: rated torque to 0 in 100 ms
   bool fault_on_leaving_operational = true;            // see "Faults" above
   std::int64_t sdo_timeout_ns = 1'000'000'000;         // segmented SDO transfer idle timeout
@@ -281,6 +302,12 @@ class DriveDevice {
   void set_actual(double speed_radps, double torque_nm) noexcept;
   // The torque to apply now (N·m), as of the last time given (see "The torque command").
   double torque_command_nm() const noexcept { return command_nm_; }
+  // Operation enabled in CSV (9) or PV (3): the torque is the speed loop's (speed_mode_torque()).
+  bool speed_mode() const noexcept;
+  // The velocity modes' torque at the shaft's present speed (rad/s), stepping the speed loop
+  // (and PV's profile) to now; in effect at once. Call it at the physics rate while
+  // speed_mode(). Outside a velocity mode it does nothing and returns torque_command_nm().
+  double speed_mode_torque(double speed_radps, std::int64_t now_ns) noexcept;
   // kOff: power stage off (motor free); kFollowTarget: apply torque_command_nm(); kRampToZero:
   // quick stop / fault reaction: apply torque_command_nm(), which ramps to and holds 0.
   TorqueMode torque_mode() const noexcept { return drive_.torque_mode(); }
@@ -394,7 +421,12 @@ class DriveDevice {
   std::int64_t now_ns_ = 0;  // the time of the call in progress (for the write hooks)
   double command_nm_ = 0.0;
   bool has_max_torque_ = true;  // 0x6072 exists (a twin's EDS may lack it: no limit)
-  bool limited_ = false;        // the max torque clamp acts
+  SpeedLoop speed_loop_;
+  VelocityProfile profile_;
+  SpeedStatus speed_status_;
+  bool speed_active_ = false;       // the speed loop runs (a velocity mode in Operation enabled)
+  std::int64_t speed_step_ns_ = 0;  // its last step
+  bool limited_ = false;            // the max torque clamp acts
   bool ramping_ = false;
   double ramp_from_nm_ = 0.0;
   std::int64_t ramp_start_ns_ = 0;

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -35,14 +36,18 @@ struct DriveOptions {
 
 // Writes the draft (stdout, or --out atomically), its choices on stderr. The draft is read back
 // as a drive file first: one that would not load is this program's bug, and is not written.
-int emit(const config::DriveFacts& facts, const DriveOptions& o, const char* prog) {
+int emit(const config::DriveFacts& facts, const DriveOptions& o, const char* prog,
+         const std::string& eds_path = "") {
   config::DraftOptions d;
+  d.eds_path = eds_path;
   d.master_node = static_cast<std::uint8_t>(o.master_node);
   d.period_ms = static_cast<std::uint8_t>(o.period_ms);
   const config::DriveDraft draft = config::draft_drive_file(facts, d);
   const std::string label = o.out.empty() ? std::string("the draft") : o.out;
   try {
-    (void)config::read_drive_file(YAML::Load(draft.text), label);
+    // As the controller will read it, from where it is written (its eds: relative to it).
+    (void)config::read_drive_file(
+        YAML::Load(draft.text), o.out.empty() ? label : std::filesystem::absolute(o.out).string());
   } catch (const std::exception& e) {
     std::cerr << prog << ": internal error: the draft does not load as a drive file: " << e.what()
               << '\n';
@@ -79,7 +84,13 @@ int run_from_eds(const DriveOptions& o) {
   config::DriveFacts f = config::facts_from_eds(eds, static_cast<std::uint8_t>(o.node));
   f.command =
       "wtsim drive from-eds " + o.eds + " --node " + std::to_string(o.node) + options_text(o);
-  return emit(f, o, prog);
+  // The draft names its EDS, relative to where it is written (absolute on stdout).
+  namespace fs = std::filesystem;
+  const fs::path eds_abs = fs::absolute(o.eds).lexically_normal();
+  const std::string eds_path =
+      o.out.empty() ? eds_abs.string()
+                    : eds_abs.lexically_relative(fs::absolute(o.out).parent_path()).string();
+  return emit(f, o, prog, eds_path);
 }
 
 #ifdef WTSIM_WITH_PROBE

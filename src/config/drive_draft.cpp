@@ -266,6 +266,14 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
   w.line("name: " + quoted(name) + "  # " +
          (f.device_name.known() && !f.device_name.text.empty() ? "0x1008 device name" : "a label"));
   w.line("node_id: " + std::to_string(node));
+  if (!o.eds_path.empty()) {
+    w.comment(
+        "The drive's EDS: offline (wtsim simulate, a campaign's prediction) the emulated "
+        "drive is this drive's twin, and checks every write and the mapping as the drive "
+        "will.");
+    w.line("eds: " + quoted(o.eds_path));
+    w.choose("eds: " + o.eds_path + " (offline, the drive's twin)");
+  }
   w.line();
 
   // ---- device type ----

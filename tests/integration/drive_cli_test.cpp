@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include "../support/process.hpp"
 #include "wtsim/config/drive_file.hpp"
@@ -48,6 +49,31 @@ TEST(DriveCli, FromEdsWritesAFileThatLoads) {
   }
   EXPECT_EQ(files, 1);
   std::filesystem::remove(out);
+}
+
+// The draft names its EDS (relative to itself) and runs offline on the drive's twin without an
+// edit: the AX35 (an EDS wtsim did not write, node 35) and wtsim's own drive (node 1).
+TEST(DriveCli, TheDraftRunsOfflineOnItsDrivesTwinAsWritten) {
+  const auto dir = temp("twin");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir / "drives");
+  for (const auto& [eds, node] : {std::pair{kAcme, "35"}, std::pair{kEds, "1"}}) {
+    const auto out = dir / "drives" / (std::string("node") + node + ".yaml");
+    auto r =
+        run_process({WTSIM_BIN, "drive", "from-eds", eds, "--node", node, "--out", out.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const wtsim::config::DriveFile f = wtsim::config::load_drive_file(out.string());
+    ASSERT_NE(f.eds, nullptr);
+    EXPECT_EQ(std::filesystem::path(f.eds_path), std::filesystem::path(eds).lexically_normal());
+    EXPECT_THAT(wtsim::test::slurp(out), HasSubstr("eds: \"../../"));  // relative to the file
+    r = run_process({WTSIM_BIN, "simulate",
+                     std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml", "--set",
+                     "can.drive_file=" + out.string(), "--set", "duration_s=10", "--json"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_THAT(r.err, ::testing::Not(HasSubstr("taken without effect"))) << node;
+    EXPECT_THAT(r.out, HasSubstr("\"outcome\": \"completed\"")) << node;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(DriveCli, FromEdsWithoutOutPrintsTheDraft) {

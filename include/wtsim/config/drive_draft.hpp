@@ -89,6 +89,9 @@ struct DraftOptions {
   std::uint16_t master_consumer_ms = 300;     // the drive's consumer time of it (0x1016:01)
   std::uint8_t period_ms = 40;                // the SYNC period, for 0x60C2 (1..255)
   std::uint16_t fallback_heartbeat_ms = 100;  // when the drive ships without a heartbeat
+  // The drive's EDS as the draft names it (`eds:`, relative to the draft; "": not named), so
+  // that the draft runs offline on the drive's twin as it is.
+  std::string eds_path;
 };
 
 // The spin-up mode the facts allow (see above).

@@ -173,7 +173,7 @@ class Eds(unittest.TestCase):
             text = f.read()
         with tempfile.TemporaryDirectory() as tmp:
             for bad in (text.replace("[6502]", "[6503]"),  # listed, no section
-                        text.replace("SupportedObjects=37", "SupportedObjects=38"),
+                        text.replace("SupportedObjects=44", "SupportedObjects=45"),
                         text.replace("[1018]\nParameterName=Identity object\nObjectType=0x9\n"
                                      "SubNumber=5", "[1018]\nParameterName=Identity object\n"
                                      "ObjectType=0x9\nSubNumber=4"),

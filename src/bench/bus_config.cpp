@@ -77,10 +77,7 @@ std::optional<std::int8_t> take_eds_defaults(const canopen::Eds& eds, const cano
   c.drive.quick_stop_option = static_cast<std::int16_t>(def(0x605A, 0).value_or(2));
   c.drive.fault_reaction_option = static_cast<std::int16_t>(def(0x605E, 0).value_or(2));
   c.torque_slope_permille_per_s = u32(0x6087, 0, c.torque_slope_permille_per_s);
-  const std::uint32_t unit = u32(0x60A9, 0, 0);
-  const auto exponent = static_cast<std::int8_t>(static_cast<std::uint8_t>(unit >> 24));
-  if ((unit & 0x00FFFFFFu) == 0x00B44700u && exponent >= -6 && exponent <= 3) return exponent;
-  return std::nullopt;
+  return canopen::si_unit_velocity_exponent(u32(0x60A9, 0, 0));
 }
 
 }  // namespace

@@ -355,7 +355,7 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
     const std::uint32_t v = f.si_unit_velocity.value;
     // The prefix byte is signed (CiA 402: 0xFD = 10^-3).
     const int e = static_cast<int>((v >> 24) & 0xFFu) - ((v & 0x80000000u) != 0 ? 256 : 0);
-    if ((v & 0x00FFFFFFu) == 0x00B44700u && e >= -6 && e <= 3) {
+    if (canopen::si_unit_velocity_exponent(v)) {  // 10^e min^-1
       unit_known = true;
       const std::string rpm = power_of_ten(e);
       w.comment("0x60A9 (SI unit velocity) = " + hex(v) + ": one 0x606C unit is 10^" +

@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -385,6 +386,19 @@ TEST_F(DriveDeviceTest, VelocityUnitFollowsTheConfiguredPowerOfTen) {
   dev->set_actual(157.0796, 0.0);
   EXPECT_EQ(dev->dictionary().value<std::int32_t>(0x606C, 0), 1500);
   EXPECT_EQ(si_unit_velocity_rpm(-3), 0xFDB44700u);
+}
+
+TEST(SiUnitVelocity, TheDecoderIsTheEncodersInverseAndRefusesOtherUnits) {
+  // CiA 402: 0xFEB44700 is 0.01 min^-1, 0x00B44700 whole min^-1.
+  EXPECT_EQ(si_unit_velocity_exponent(0xFEB44700u), std::optional<std::int8_t>(-2));
+  EXPECT_EQ(si_unit_velocity_exponent(0x00B44700u), std::optional<std::int8_t>(0));
+  for (int e = -6; e <= 3; ++e) {
+    EXPECT_EQ(si_unit_velocity_exponent(si_unit_velocity_rpm(static_cast<std::int8_t>(e))),
+              std::optional<std::int8_t>(static_cast<std::int8_t>(e)));
+  }
+  EXPECT_EQ(si_unit_velocity_exponent(0x00B50300u), std::nullopt);  // increments per second
+  EXPECT_EQ(si_unit_velocity_exponent(0xF9B44700u), std::nullopt);  // 10^-7: beyond the range
+  EXPECT_EQ(si_unit_velocity_exponent(0xFDB40300u), std::nullopt);  // per second, not minute
 }
 
 // ---- faults ----

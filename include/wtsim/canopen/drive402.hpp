@@ -95,6 +95,13 @@ const char* to_string(DriveState s) noexcept;
 constexpr std::uint32_t si_unit_velocity_rpm(std::int8_t exponent) noexcept {
   return std::uint32_t{static_cast<std::uint8_t>(exponent)} << 24 | 0x00B44700u;
 }
+// The inverse: the exponent e of a 0x60A9 that says 10^e min^-1 (-6..3); nullopt for any other
+// unit (increments per second, a prefix beyond the range). Real-time safe.
+constexpr std::optional<std::int8_t> si_unit_velocity_exponent(std::uint32_t si_unit) noexcept {
+  const auto e = static_cast<std::int8_t>(static_cast<std::uint8_t>(si_unit >> 24));
+  if ((si_unit & 0x00FFFFFFu) != 0x00B44700u || e < -6 || e > 3) return std::nullopt;
+  return e;
+}
 // The exponent e of a velocity unit of 10^e min^-1, -6..3; nullopt when `rpm` is no such power
 // of ten. Real-time safe.
 std::optional<std::int8_t> velocity_unit_exponent(double rpm) noexcept;

@@ -31,6 +31,7 @@ add_executable(wtsim_unit_tests
   unit/canopen_402_test.cpp
   unit/canopen_drive_device_test.cpp
   unit/canopen_master_test.cpp
+  unit/canopen_spin_up_test.cpp
   unit/canopen_published_eds_test.cpp
   unit/canopen_eds_reader_test.cpp
   unit/canopen_speed_loop_test.cpp

@@ -19,6 +19,7 @@ ControllerNode::ControllerNode(control::ControllerCore& core, canopen::Master& m
       has_generator_(mode != GeneratorMode::kNone && master.node_count() > kGeneratorIndex) {}
 
 void ControllerNode::start(std::int64_t now_ns) noexcept {
+  run_started_ = false;
   master_.start(now_ns);
   flush();
 }
@@ -136,6 +137,13 @@ bool ControllerNode::finish_cycle(double t, control::ControlRecord& rec,
   }
   ++stats_.cycles;
   take_events(t);
+  if (!run_started_) {
+    run_started_ = true;
+    // After a spin-up the shaft is within the tolerance of the start speed, not on it: the loop
+    // starts in its steady state at the speed measured at t = 0.
+    if (master_.speed_report().spun_up)
+      core_.reset(t, master_.feedback(kDriveIndex).velocity_radps);
+  }
   if (master_.failed()) core_.raise_fault(control::FaultCause::kDriveLost, t);
   fresh_ = master_.feedback(kDriveIndex).fresh &&
            (mode_ != GeneratorMode::kMeasured || master_.feedback(kGeneratorIndex).fresh);
@@ -169,8 +177,19 @@ bool ControllerNode::finish_cycle(double t, control::ControlRecord& rec,
 
 void ControllerNode::finish_startup_cycle(std::int64_t now_ns) noexcept {
   take_events(0.0);  // nothing is raised into the core before the master is ready
-  const std::array<std::int16_t, canopen::kMasterMaxNodes> zero{};
-  master_.finish_cycle(std::span<const std::int16_t>(zero.data(), master_.node_count()), now_ns);
+  std::array<std::int16_t, canopen::kMasterMaxNodes> targets{};
+  if (master_.phase() == canopen::MasterPhase::kSpinningUp) {
+    // The preset for the switch to CST: the compensated loop's steady state at the first Delta T
+    // (net: the generator holds zero torque; a measured one's own torque added).
+    const double w = master_.feedback(kDriveIndex).velocity_radps;
+    double drive_nm = core_.steady_command(0.0, w);
+    if (has_generator_ && mode_ == GeneratorMode::kMeasured) {
+      const canopen::NodeFeedback& g = master_.feedback(kGeneratorIndex);
+      if (g.has_torque) drive_nm += g.torque_nm;
+    }
+    targets[kDriveIndex] = master_.plan(kDriveIndex).units.torque_permille(drive_nm).value;
+  }
+  master_.finish_cycle(std::span<const std::int16_t>(targets.data(), master_.node_count()), now_ns);
   flush();
 }
 

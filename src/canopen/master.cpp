@@ -178,6 +178,20 @@ void validate(const MasterConfig& c) {
   }
   if (std::none_of(c.nodes.begin(), c.nodes.end(), [](const NodePlan& p) { return p.commanded; }))
     throw std::invalid_argument("CANopen master: no commanded node (every node is monitored)");
+  const SpeedPhasesConfig& v = c.speed;
+  if (v.spin_up || v.ramp_stop) {
+    auto need = [](bool ok, const char* what) {
+      if (!ok) throw std::invalid_argument(std::string("CANopen master: speed phases: ") + what);
+    };
+    need(v.node < c.nodes.size() && c.nodes[v.node].commanded,
+         "the node must be one of the nodes, and commanded");
+    need(std::isfinite(v.target_radps), "the target speed must be finite");
+    need(std::isfinite(v.accel_radps2) && v.accel_radps2 > 0.0, "accel_radps2 must be > 0");
+    need(std::isfinite(v.decel_radps2) && v.decel_radps2 > 0.0, "decel_radps2 must be > 0");
+    need(std::isfinite(v.tolerance_radps) && v.tolerance_radps > 0.0,
+         "tolerance_radps must be > 0");
+    need(v.hold_ns >= 0 && v.margin_ns >= 0, "hold and margin must be >= 0");
+  }
 }
 
 // ---- names ----
@@ -192,6 +206,8 @@ const char* to_string(MasterPhase p) noexcept {
       return "configuring";
     case MasterPhase::kEnabling:
       return "enabling";
+    case MasterPhase::kSpinningUp:
+      return "spinning up";
     case MasterPhase::kReady:
       return "ready";
     case MasterPhase::kStopping:
@@ -222,6 +238,10 @@ const char* to_string(StartupStep s) noexcept {
       return "configure";
     case StartupStep::kEnable:
       return "enable (CiA 402)";
+    case StartupStep::kSupportedModes:
+      return "supported drive modes";
+    case StartupStep::kSpinUp:
+      return "spin-up";
     case StartupStep::kStop:
       return "stop (CiA 402)";
   }
@@ -254,6 +274,12 @@ const char* to_string(MasterErrorKind k) noexcept {
       return "state timeout";
     case MasterErrorKind::kDriveFault:
       return "drive fault";
+    case MasterErrorKind::kNoSpeedMode:
+      return "no speed mode";
+    case MasterErrorKind::kSpeedTimeout:
+      return "speed timeout";
+    case MasterErrorKind::kLeftOperationEnabled:
+      return "left operation enabled";
   }
   return "?";
 }
@@ -293,6 +319,12 @@ std::string hex(std::uint32_t v, int digits) {
 std::string object(std::uint16_t index, std::uint8_t sub) {
   char b[16];
   std::snprintf(b, sizeof b, "%04X:%02X", static_cast<unsigned>(index), static_cast<unsigned>(sub));
+  return b;
+}
+
+std::string radps(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f rad/s", v);
   return b;
 }
 
@@ -365,13 +397,29 @@ std::string describe(const MasterError& e) {
       s += "6041:00 statusword " + hex(e.statusword, 4) + " (" + state + "), last EMCY " +
            hex(e.last_emcy, 4) + "; clear it with a fault reset (--reset-drive-fault)";
       break;
+    case MasterErrorKind::kNoSpeedMode:
+      s += "6502:00 supported drive modes " + hex(e.found, 8) +
+           " has neither CSV (bit 8) nor PV (bit 2), and the shaft at " + radps(e.speed_radps) +
+           " is not within +/-" + radps(e.tolerance_radps) + " of the start speed " +
+           radps(e.target_radps) + "; the drive is left disabled";
+      break;
+    case MasterErrorKind::kSpeedTimeout:
+      s += "606C:00 at " + radps(e.speed_radps) + ", not within +/-" + radps(e.tolerance_radps) +
+           " of " + radps(e.target_radps) + " within " + ms(e.timeout_ns) +
+           " (1.5 x the speed step over the ramp, the hold and the margin); the drive is left "
+           "disabled";
+      break;
+    case MasterErrorKind::kLeftOperationEnabled:
+      s += "6041:00 statusword " + hex(e.statusword, 4) + " (" + state +
+           "): the drive left Operation enabled; the drive is left disabled";
+      break;
   }
   return s;
 }
 
 // ---- the master ----
 
-Master::Node::Node(const NodePlan& p)
+Master::Node::Node(const NodePlan& p, bool speed_node)
     : plan(p), sdo(SdoClient::Config{p.node_id, p.timeouts.sdo_ns, 16}) {
   status.node_id = p.node_id;
   auto upload = [&](StartupStep step, std::uint16_t index, std::uint8_t sub, std::uint32_t v,
@@ -429,6 +477,20 @@ Master::Node::Node(const NodePlan& p)
     remap(0x1400, 0x1600, 0x200u + p.node_id, rmap);
     remap(0x1800, 0x1A00, 0x180u + p.node_id, tmap);
   }
+  if (speed_node) {
+    // The speed phases: the drive's modes, and for CSV the target velocity in RPDO2.
+    upload(StartupStep::kSupportedModes, 0x6502, 0, 0, SdoOp::Check::kNone);
+    ops.back().keep_modes = true;
+    const std::size_t first = ops.size();
+    const std::uint32_t cob = 0x300u + p.node_id;
+    download(0x1401, 1, 4, cob | kPdoNotValid);
+    download(0x1401, 2, 1, 1);
+    download(0x1601, 0, 1, 0);
+    download(0x1601, 1, 4, pdo_map_entry(0x60FF, 0, 32));
+    download(0x1601, 0, 1, 1);
+    download(0x1401, 1, 4, cob);
+    for (std::size_t k = first; k < ops.size(); ++k) ops[k].csv_only = true;
+  }
   download(0x1017, 0, 2, p.heartbeat_producer_ms);
   for (const SdoWrite& w : p.sdo_writes) download(w.index, w.subindex, w.size, w.value);
 
@@ -460,7 +522,9 @@ const MasterConfig& validated(const MasterConfig& c) {
 Master::Master(const MasterConfig& c)
     : config_(validated(c)), producer_(c.node_id), sync_(c.sync_counter_overflow) {
   nodes_.reserve(c.nodes.size());
-  for (const NodePlan& p : c.nodes) nodes_.emplace_back(p);
+  const bool speed = c.speed.spin_up || c.speed.ramp_stop;
+  for (std::size_t i = 0; i < c.nodes.size(); ++i)
+    nodes_.emplace_back(c.nodes[i], speed && i == c.speed.node);
 }
 
 int Master::index_of(std::uint8_t id) const noexcept {
@@ -532,6 +596,7 @@ void Master::fail(MasterError e) noexcept {
 bool Master::cycling() const noexcept {
   switch (phase_) {
     case MasterPhase::kEnabling:
+    case MasterPhase::kSpinningUp:
     case MasterPhase::kReady:
     case MasterPhase::kStopping:
       return true;
@@ -564,6 +629,11 @@ void Master::start(std::int64_t now_ns) noexcept {
     consumer_.expect_any(n.plan.node_id);
   }
   error_ = MasterError{};
+  supported_modes_ = 0;
+  speed_step_ = SpeedStep::kIdle;
+  seq_active_ = false;
+  seq_pending_ = false;
+  speed_report_ = SpeedReport{};
   started_ = false;
   cycle_begun_ = false;
   config_node_ = 0;
@@ -597,21 +667,41 @@ void Master::start_op(std::int64_t now_ns) noexcept {
   if (ok) push(req);
 }
 
+namespace {
+// An upload's value of 1, 2 or 4 bytes (sign-extended when `sign`), as u32.
+bool upload_value(const SdoClient& sdo, std::uint8_t size, std::uint32_t& v) noexcept {
+  if (size == 1) {
+    std::uint8_t b = 0;
+    if (!sdo.value(b)) return false;
+    v = b;
+    return true;
+  }
+  if (size == 2) {
+    std::uint16_t w = 0;
+    if (!sdo.value(w)) return false;
+    v = w;
+    return true;
+  }
+  return sdo.value(v);
+}
+}  // namespace
+
 void Master::op_done(std::int64_t now_ns) noexcept {
   Node& n = nodes_[config_node_];
   const SdoOp& o = n.ops[n.op];
   if (o.upload) {
     std::uint32_t v = 0;
-    if (!n.sdo.value(v)) {
+    if (!upload_value(n.sdo, o.size, v)) {
       MasterError e = node_error(n, MasterErrorKind::kSdoLength, o.step);
       e.index = o.index;
       e.subindex = o.subindex;
       e.upload = true;
-      e.expected = 4;
+      e.expected = o.size;
       e.found = static_cast<std::uint32_t>(n.sdo.data().size());
       fail(e);
       return;
     }
+    if (o.keep_modes) supported_modes_ = v;
     const bool ok = o.check == SdoOp::Check::kLow16   ? (v & 0xFFFFu) == o.value
                     : o.check == SdoOp::Check::kEqual ? v == o.value
                                                       : true;
@@ -626,7 +716,10 @@ void Master::op_done(std::int64_t now_ns) noexcept {
       return;
     }
   }
-  if (++n.op < n.ops.size()) {
+  const bool csv = (supported_modes_ & supported_mode_bit(kModeCsv)) != 0;
+  while (++n.op < n.ops.size() && n.ops[n.op].csv_only && !csv) {
+  }
+  if (n.op < n.ops.size()) {
     start_op(now_ns);
     return;
   }
@@ -650,6 +743,10 @@ void Master::op_done(std::int64_t now_ns) noexcept {
 }
 
 void Master::on_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept {
+  if (phase_ == MasterPhase::kSpinningUp || phase_ == MasterPhase::kStopping) {
+    on_seq_sdo(n, f, now_ns);
+    return;
+  }
   if (phase_ != MasterPhase::kConfiguring || &n != &nodes_[config_node_]) return;
   can::Frame next;
   const bool send = n.sdo.on_frame(f, now_ns, next);
@@ -715,11 +812,12 @@ void Master::on_heartbeat(Node& n, const can::Frame& f, std::int64_t now_ns) noe
     s.drive_state.reset();
     emit(MasterEventKind::kBootUp);
     if (phase_ == MasterPhase::kConfiguring || phase_ == MasterPhase::kEnabling ||
-        phase_ == MasterPhase::kStopping) {
+        phase_ == MasterPhase::kSpinningUp || phase_ == MasterPhase::kStopping) {
       fail(node_error(n, MasterErrorKind::kUnexpectedBootUp,
-                      phase_ == MasterPhase::kStopping   ? StartupStep::kStop
-                      : phase_ == MasterPhase::kEnabling ? StartupStep::kEnable
-                                                         : StartupStep::kConfigure));
+                      phase_ == MasterPhase::kStopping     ? StartupStep::kStop
+                      : phase_ == MasterPhase::kEnabling   ? StartupStep::kEnable
+                      : phase_ == MasterPhase::kSpinningUp ? StartupStep::kSpinUp
+                                                           : StartupStep::kConfigure));
     }
     return;
   }
@@ -727,8 +825,11 @@ void Master::on_heartbeat(Node& n, const can::Frame& f, std::int64_t now_ns) noe
     s.heartbeat_lost = false;
     emit(MasterEventKind::kHeartbeatBack);
   }
-  if (he.has(HeartbeatEvent::kLeftOperational) && phase_ == MasterPhase::kEnabling) {
-    MasterError e = node_error(n, MasterErrorKind::kLeftOperational, StartupStep::kEnable);
+  if (he.has(HeartbeatEvent::kLeftOperational) &&
+      (phase_ == MasterPhase::kEnabling || phase_ == MasterPhase::kSpinningUp)) {
+    MasterError e =
+        node_error(n, MasterErrorKind::kLeftOperational,
+                   phase_ == MasterPhase::kEnabling ? StartupStep::kEnable : StartupStep::kSpinUp);
     e.index = 0x1017;
     fail(e);
   }
@@ -835,10 +936,12 @@ void Master::consume_heartbeat_events(std::int64_t now_ns) noexcept {
     ev.time_ns = now_ns;
     ev.nmt = he.state;
     event(ev);
-    if (phase_ == MasterPhase::kConfiguring || phase_ == MasterPhase::kEnabling) {
-      MasterError e = node_error(
-          n, MasterErrorKind::kHeartbeatLost,
-          phase_ == MasterPhase::kEnabling ? StartupStep::kEnable : StartupStep::kConfigure);
+    if (phase_ == MasterPhase::kConfiguring || phase_ == MasterPhase::kEnabling ||
+        phase_ == MasterPhase::kSpinningUp) {
+      MasterError e = node_error(n, MasterErrorKind::kHeartbeatLost,
+                                 phase_ == MasterPhase::kEnabling     ? StartupStep::kEnable
+                                 : phase_ == MasterPhase::kSpinningUp ? StartupStep::kSpinUp
+                                                                      : StartupStep::kConfigure);
       e.index = 0x1017;
       e.timeout_ns = std::int64_t{n.plan.heartbeat_consumer_ms} * 1'000'000;
       fail(e);
@@ -847,6 +950,25 @@ void Master::consume_heartbeat_events(std::int64_t now_ns) noexcept {
 }
 
 void Master::check_timeouts(std::int64_t now_ns) noexcept {
+  if (seq_active_) {
+    Node& n = nodes_[config_.speed.node];
+    can::Frame abort;
+    if (n.sdo.poll(now_ns, abort)) {
+      push(abort);
+      const SdoOp& o = seq_[seq_pos_];
+      MasterError e = node_error(n, MasterErrorKind::kSdoTimeout, o.step);
+      e.index = o.index;
+      e.subindex = o.subindex;
+      e.upload = o.upload;
+      e.abort_code = n.sdo.abort_code();
+      e.aborted_by_master = true;
+      if (!o.upload) e.expected = o.value;
+      e.timeout_ns = n.plan.timeouts.sdo_ns;
+      seq_active_ = false;
+      fail(e);
+      return;
+    }
+  }
   switch (phase_) {
     case MasterPhase::kWaitBootUp:
       for (const Node& n : nodes_) {
@@ -876,12 +998,28 @@ void Master::check_timeouts(std::int64_t now_ns) noexcept {
       }
       break;
     }
+    case MasterPhase::kSpinningUp: {
+      const Node& n = nodes_[config_.speed.node];
+      if (now_ns - speed_since_ns_ >= speed_limit_ns_) {
+        fail(speed_error(n, MasterErrorKind::kSpeedTimeout, StartupStep::kSpinUp));
+        return;
+      }
+      break;
+    }
     case MasterPhase::kEnabling:
     case MasterPhase::kStopping: {
       const StartupStep step =
           phase_ == MasterPhase::kEnabling ? StartupStep::kEnable : StartupStep::kStop;
-      for (const Node& n : nodes_) {
-        if (n.reached) continue;
+      const bool ramping = phase_ == MasterPhase::kStopping &&
+                           (speed_step_ == SpeedStep::kSelect || speed_step_ == SpeedStep::kRamp);
+      if (ramping && now_ns - speed_since_ns_ >= speed_limit_ns_) {
+        fail(speed_error(nodes_[config_.speed.node], MasterErrorKind::kSpeedTimeout,
+                         StartupStep::kStop));
+        return;
+      }
+      for (std::size_t i = 0; i < nodes_.size(); ++i) {
+        const Node& n = nodes_[i];
+        if (n.reached || (ramping && i == config_.speed.node)) continue;
         const std::int64_t limit = n.plan.timeouts.state_step_ns;
         if (!n.status.statusword_seen) {
           // Stopping: a node never heard of counts as done (stop_step()).
@@ -1002,6 +1140,7 @@ void Master::finish_cycle(std::span<const std::int16_t> targets, std::int64_t no
   const bool torque_phase = phase_ == MasterPhase::kReady;
   std::array<std::uint16_t, kMasterMaxNodes> cw{};
   std::array<std::int16_t, kMasterMaxNodes> torque{};
+  std::array<bool, kMasterMaxNodes> velocity{};  // RPDO2 with 0x60FF (CSV)
   bool all_reached = true;
   for (std::size_t i = 0; i < nodes_.size(); ++i) {
     Node& n = nodes_[i];
@@ -1018,11 +1157,39 @@ void Master::finish_cycle(std::span<const std::int16_t> targets, std::int64_t no
       case MasterPhase::kEnabling:
         cw[i] = enable_step(n, now_ns);
         break;
+      case MasterPhase::kSpinningUp:
+        // Every commanded drive stays in Operation enabled (the others at torque 0).
+        cw[i] = controlword::kEnableOperation;
+        if (s.drive_state != DriveState::kOperationEnabled || s.fault) {
+          fail(node_error(
+              n, s.fault ? MasterErrorKind::kDriveFault : MasterErrorKind::kLeftOperationEnabled,
+              StartupStep::kSpinUp));
+        } else if (i == config_.speed.node) {
+          speed_cycle(n, i < targets.size() ? targets[i] : std::int16_t{0}, now_ns, torque[i],
+                      velocity[i]);
+        }
+        break;
       case MasterPhase::kReady:
         cw[i] = run_step(n);
         break;
       case MasterPhase::kStopping:
+        if (i == config_.speed.node &&
+            (speed_step_ == SpeedStep::kSelect || speed_step_ == SpeedStep::kRamp)) {
+          if (s.drive_state == DriveState::kOperationEnabled && !s.fault && !s.heartbeat_lost) {
+            cw[i] = controlword::kEnableOperation;  // its speed loop ramps it to rest
+            std::int16_t zero = 0;
+            speed_cycle(n, 0, now_ns, zero, velocity[i]);
+            all_reached = false;
+            continue;
+          }
+          speed_step_ = SpeedStep::kDone;  // the drive's own reaction
+        }
         cw[i] = stop_step(n);
+        if (i == config_.speed.node && !speed_report_.disabled &&
+            cw[i] != controlword::kEnableOperation) {
+          speed_report_.disabled = true;
+          speed_report_.disable_speed_radps = n.feedback.velocity_radps;
+        }
         break;
       default:
         cw[i] = controlword::kDisableVoltage;
@@ -1041,6 +1208,7 @@ void Master::finish_cycle(std::span<const std::int16_t> targets, std::int64_t no
   if (phase_ == MasterPhase::kFailed) {  // failed in this cycle: everything off
     cw.fill(controlword::kDisableVoltage);
     torque.fill(0);
+    velocity.fill(false);
   }
   if (phase_ == MasterPhase::kStopping && all_reached) {
     // Not to a monitored node: its own controller still runs it, and leaving NMT operational
@@ -1063,8 +1231,16 @@ void Master::finish_cycle(std::span<const std::int16_t> targets, std::int64_t no
     n.status.controlword = cw[i];
     n.status.target_permille = torque[i];
     push(f);
+    if (velocity[i]) {
+      can::Frame v;
+      v.id = 0x300u + n.plan.node_id;
+      v.len = 4;
+      store_le_value(n.plan.units.velocity_raw(velocity_ref_radps_), v.data);
+      push(v);
+    }
   }
   if (phase_ == MasterPhase::kEnabling && all_reached) {
+    if (config_.speed.spin_up && begin_spin_up(now_ns)) return;
     for (const Node& n : nodes_) consumer_.expect(n.plan.node_id, NmtState::kOperational);
     phase_ = MasterPhase::kReady;
   }
@@ -1088,6 +1264,274 @@ void Master::begin_stop(std::int64_t now_ns) noexcept {
     n.state_since_ns = now_ns;
   }
   phase_ = MasterPhase::kStopping;
+  if (seq_active_) {  // a spin-up's transfer
+    can::Frame abort;
+    if (nodes_[config_.speed.node].sdo.abort(abort_code::kGeneral, abort)) push(abort);
+    seq_active_ = false;
+  }
+  seq_pending_ = false;
+  speed_step_ = SpeedStep::kIdle;
+  begin_ramp_stop(now_ns);
+}
+
+// ---- the speed phases ----
+
+std::int8_t Master::speed_mode() const noexcept {
+  if (supported_modes_ & supported_mode_bit(kModeCsv)) return kModeCsv;
+  if (supported_modes_ & supported_mode_bit(kModePv)) return kModePv;
+  return 0;
+}
+
+MasterError Master::speed_error(const Node& n, MasterErrorKind k, StartupStep s) const noexcept {
+  MasterError e = node_error(n, k, s);
+  e.index = k == MasterErrorKind::kNoSpeedMode ? 0x6502 : 0x606C;
+  e.found = supported_modes_;
+  e.speed_radps = n.feedback.velocity_radps;
+  e.target_radps = speed_goal_radps_;
+  e.tolerance_radps = config_.speed.tolerance_radps;
+  e.timeout_ns = speed_limit_ns_;
+  return e;
+}
+
+void Master::seq_clear() noexcept {
+  seq_count_ = 0;
+  seq_pos_ = 0;
+  seq_active_ = false;
+}
+
+void Master::seq_add(bool upload, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
+                     std::uint32_t value) noexcept {
+  if (seq_count_ == seq_.size()) return;
+  SdoOp& o = seq_[seq_count_++];
+  o = SdoOp{};
+  o.upload = upload;
+  o.step = phase_ == MasterPhase::kStopping ? StartupStep::kStop : StartupStep::kSpinUp;
+  o.index = index;
+  o.subindex = sub;
+  o.size = size;
+  o.value = value;
+  o.check = upload ? SdoOp::Check::kEqual : SdoOp::Check::kNone;
+}
+
+void Master::seq_start(std::int64_t now_ns) noexcept {
+  Node& n = nodes_[config_.speed.node];
+  const SdoOp& o = seq_[seq_pos_];
+  can::Frame req;
+  bool ok = false;
+  if (o.upload) {
+    ok = n.sdo.start_upload(o.index, o.subindex, now_ns, req);
+  } else {
+    std::uint8_t b[4];
+    store_le_value(o.value, b);
+    ok = n.sdo.start_download(o.index, o.subindex, std::span<const std::uint8_t>(b, o.size), now_ns,
+                              req);
+  }
+  seq_active_ = ok;
+  if (ok) push(req);
+}
+
+void Master::on_seq_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept {
+  if (!seq_active_ || &n != &nodes_[config_.speed.node]) return;
+  can::Frame next;
+  const bool send = n.sdo.on_frame(f, now_ns, next);
+  if (send) push(next);
+  const SdoOp& o = seq_[seq_pos_];
+  auto error = [&](MasterErrorKind k) {
+    MasterError e = node_error(n, k, o.step);
+    e.index = o.index;
+    e.subindex = o.subindex;
+    e.upload = o.upload;
+    if (!o.upload) e.expected = o.value;
+    return e;
+  };
+  switch (n.sdo.state()) {
+    case SdoClient::State::kDone: {
+      if (o.upload) {
+        std::uint32_t v = 0;
+        if (!upload_value(n.sdo, o.size, v)) {
+          MasterError e = error(MasterErrorKind::kSdoLength);
+          e.expected = o.size;
+          e.found = static_cast<std::uint32_t>(n.sdo.data().size());
+          seq_active_ = false;
+          fail(e);
+          return;
+        }
+        if (o.check == SdoOp::Check::kEqual && v != o.value) {
+          MasterError e = error(MasterErrorKind::kWrongValue);
+          e.expected = o.value;
+          e.found = v;
+          seq_active_ = false;
+          fail(e);
+          return;
+        }
+      }
+      if (++seq_pos_ < seq_count_) {
+        seq_start(now_ns);
+      } else {
+        seq_active_ = false;
+        seq_done(now_ns);
+      }
+      break;
+    }
+    case SdoClient::State::kAborted: {
+      MasterError e = error(MasterErrorKind::kSdoAbort);
+      e.abort_code = n.sdo.abort_code();
+      e.aborted_by_master = send;
+      seq_active_ = false;
+      fail(e);
+      break;
+    }
+    default:
+      break;
+  }
+}
+
+void Master::seq_done(std::int64_t now_ns) noexcept {
+  const Node& n = nodes_[config_.speed.node];
+  switch (speed_step_) {
+    case SpeedStep::kSelect:  // in the velocity mode: the ramp (and the hold)
+      speed_step_ = SpeedStep::kRamp;
+      hold_since_ns_ = -1;
+      break;
+    case SpeedStep::kSwitch:  // 6061 says CST: t = 0
+      speed_report_.spun_up = true;
+      speed_report_.spin_up_ns = now_ns - speed_since_ns_;
+      speed_report_.speed_at_t0_radps = n.feedback.velocity_radps;
+      speed_step_ = SpeedStep::kIdle;
+      for (const Node& m : nodes_) consumer_.expect(m.plan.node_id, NmtState::kOperational);
+      phase_ = MasterPhase::kReady;
+      break;
+    default:
+      break;
+  }
+}
+
+bool Master::begin_spin_up(std::int64_t now_ns) noexcept {
+  const SpeedPhasesConfig& c = config_.speed;
+  Node& n = nodes_[c.node];
+  const double w0 = n.feedback.velocity_radps;
+  speed_report_ = SpeedReport{};
+  speed_report_.start_speed_radps = w0;
+  speed_goal_radps_ = c.target_radps;
+  const double step = std::abs(c.target_radps - w0);
+  speed_since_ns_ = now_ns;
+  speed_limit_ns_ = static_cast<std::int64_t>(std::llround(1.5 * step / c.accel_radps2 * 1e9)) +
+                    c.hold_ns + c.margin_ns;
+  const std::int8_t mode = speed_mode();
+  if (mode == 0) {
+    if (step <= c.tolerance_radps) return false;  // at speed already: t = 0 now
+    fail(speed_error(n, MasterErrorKind::kNoSpeedMode, StartupStep::kSpinUp));
+    return true;
+  }
+  speed_report_.mode = mode;
+  phase_ = MasterPhase::kSpinningUp;
+  seq_clear();
+  const DriveUnits& u = n.plan.units;
+  if (mode == kModePv) {
+    const auto ramp = static_cast<std::uint32_t>(std::max(1, u.velocity_raw(c.accel_radps2)));
+    seq_add(false, 0x6083, 0, 4, ramp);
+    seq_add(false, 0x6084, 0, 4, ramp);
+    seq_add(false, 0x60FF, 0, 4, static_cast<std::uint32_t>(u.velocity_raw(c.target_radps)));
+  }
+  seq_add(false, 0x6060, 0, 1, static_cast<std::uint8_t>(mode));
+  seq_add(true, 0x6061, 0, 1, static_cast<std::uint8_t>(mode));
+  velocity_ref_radps_ = w0;
+  ramp_radps2_ = c.accel_radps2;
+  last_cycle_ns_ = now_ns;
+  speed_step_ = SpeedStep::kSelect;
+  seq_pending_ = true;  // from the next cycle: the RPDO2 with 0x60FF acted first
+  return true;
+}
+
+bool Master::begin_ramp_stop(std::int64_t now_ns) noexcept {
+  const SpeedPhasesConfig& c = config_.speed;
+  if (!c.ramp_stop) return false;
+  Node& n = nodes_[c.node];
+  const NodeStatus& s = n.status;
+  const std::int8_t mode = speed_mode();
+  const double w = n.feedback.velocity_radps;
+  if (mode == 0 || s.drive_state != DriveState::kOperationEnabled || s.fault || s.heartbeat_lost ||
+      !n.feedback.valid || std::abs(w) <= c.tolerance_radps) {
+    return false;
+  }
+  speed_report_.mode = mode;
+  speed_goal_radps_ = 0.0;
+  speed_since_ns_ = now_ns;
+  speed_limit_ns_ =
+      static_cast<std::int64_t>(std::llround(1.5 * std::abs(w) / c.decel_radps2 * 1e9)) +
+      c.margin_ns;
+  seq_clear();
+  const DriveUnits& u = n.plan.units;
+  if (mode == kModePv) {
+    const auto ramp = static_cast<std::uint32_t>(std::max(1, u.velocity_raw(c.decel_radps2)));
+    seq_add(false, 0x6083, 0, 4, ramp);
+    seq_add(false, 0x6084, 0, 4, ramp);
+    seq_add(false, 0x60FF, 0, 4, 0);
+  }
+  seq_add(false, 0x6060, 0, 1, static_cast<std::uint8_t>(mode));
+  seq_add(true, 0x6061, 0, 1, static_cast<std::uint8_t>(mode));
+  velocity_ref_radps_ = w;
+  ramp_radps2_ = c.decel_radps2;
+  last_cycle_ns_ = now_ns;
+  speed_step_ = SpeedStep::kSelect;
+  seq_pending_ = true;  // from the next cycle: the RPDO2 with 0x60FF acted first
+  return true;
+}
+
+void Master::speed_cycle(Node& n, std::int16_t target, std::int64_t now_ns, std::int16_t& torque,
+                         bool& send_velocity) noexcept {
+  const SpeedPhasesConfig& c = config_.speed;
+  const double dt = std::max<std::int64_t>(0, now_ns - last_cycle_ns_) * 1e-9;
+  last_cycle_ns_ = now_ns;
+  const bool csv = speed_report_.mode == kModeCsv;
+  const bool spin = phase_ == MasterPhase::kSpinningUp;
+  const NodeFeedback& fb = n.feedback;
+  torque = 0;
+  if (speed_step_ == SpeedStep::kSelect && seq_pending_) {
+    seq_pending_ = false;
+    seq_start(now_ns);
+  }
+  auto preset = [&] {
+    const std::int16_t lim = n.plan.units.max_torque_permille;
+    torque = std::clamp<std::int16_t>(target, static_cast<std::int16_t>(-lim), lim);
+    speed_report_.preset_torque_nm = n.plan.units.torque_nm(torque);
+  };
+  if (speed_step_ == SpeedStep::kRamp) {
+    if (csv) {
+      const double d = speed_goal_radps_ - velocity_ref_radps_;
+      const double dv = ramp_radps2_ * dt;
+      velocity_ref_radps_ =
+          std::abs(d) <= dv ? speed_goal_radps_ : velocity_ref_radps_ + std::copysign(dv, d);
+    }
+    const bool at_end = !csv || velocity_ref_radps_ == speed_goal_radps_;
+    if (fb.fresh) {
+      const bool within = std::abs(fb.velocity_radps - speed_goal_radps_) <= c.tolerance_radps;
+      if (at_end && within) {
+        if (hold_since_ns_ < 0) hold_since_ns_ = now_ns;
+      } else {
+        hold_since_ns_ = -1;
+      }
+    }
+    // The preset rides in RPDO1 through the hold (the drive ignores it in a velocity mode), so
+    // that every torque in flight at the switch is the preset.
+    if (spin && hold_since_ns_ >= 0) preset();
+    if (!spin && hold_since_ns_ >= 0) {
+      // At rest: the walk down from here.
+      speed_step_ = SpeedStep::kDone;
+      speed_report_.ramp_stopped = true;
+      n.state_since_ns = now_ns;  // the walk down's states are timed from here
+    } else if (spin && hold_since_ns_ >= 0 && now_ns - hold_since_ns_ >= c.hold_ns) {
+      speed_report_.holding_torque_nm = fb.torque_nm;
+      speed_step_ = SpeedStep::kSwitch;
+      seq_clear();
+      seq_add(false, 0x6060, 0, 1, static_cast<std::uint8_t>(kModeCst));
+      seq_add(true, 0x6061, 0, 1, static_cast<std::uint8_t>(kModeCst));
+      seq_start(now_ns);
+    }
+  } else if (speed_step_ == SpeedStep::kSwitch) {
+    preset();
+  }
+  send_velocity = csv && speed_step_ != SpeedStep::kDone && speed_step_ != SpeedStep::kIdle;
 }
 
 bool Master::request_fault_reset(std::size_t i) noexcept {

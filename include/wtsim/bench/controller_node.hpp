@@ -17,9 +17,14 @@
 //
 // Before the cycle, start(now) and pump(deadline, clock) run the master's start-up up to NMT
 // start (SDO transfers: no cycle needed); the owner then cycles until master().ready() (or
-// failed()). After a trip or a stop request, once core.stopped(): begin_stop(now), and cycles
-// until master().stopped() (or failed()): torque 0, then the drives disabled (switched on but
-// not enabled), and NMT pre-operational.
+// failed()). When the master spins the drive motor up (MasterConfig::speed.spin_up), the
+// start-up cycles give it the preset for the switch to CST: the compensated loop's steady state
+// at Delta T(0, the measured speed) (ControllerCore::steady_command), net (the generator holds
+// zero torque; a measured generator's own torque is added); the first cycle with the master ready
+// restarts the core in that steady state at the speed measured then (ControllerCore::reset).
+// After a trip or a stop request, once core.stopped(): begin_stop(now), and cycles until
+// master().stopped() (or failed()): torque 0, then the drives disabled (switched on but not
+// enabled), and NMT pre-operational.
 //
 // Supervision into the core's protection (ControllerCore::raise_fault): a drive's fault bit
 // (drive_fault), a lost heartbeat (heartbeat_lost), a node that reset, left NMT operational or
@@ -137,6 +142,7 @@ class ControllerNode {
   std::size_t event_count_ = 0;
   std::uint32_t events_dropped_ = 0;
   bool fresh_ = false;
+  bool run_started_ = false;  // the first cycle with the master ready is behind
   model::FeedbackMsg fb_;
   model::CommandMsg cmd_;
   ControllerNodeStats stats_;

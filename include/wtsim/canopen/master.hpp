@@ -40,9 +40,13 @@
 //                     (request_fault_reset(), the controller's --reset-drive-fault): then the
 //                     rising edge of bit 7 is sent and the walk goes on. (A monitored node gets
 //                     no RPDO and needs only its first TPDO: see "Monitored nodes".)
-//   5. kReady         every commanded drive reports Operation enabled (and every monitored one
-//                     has sent a TPDO1): "ready to cycle". The targets are applied from the next
-//                     finish_cycle() on.
+//   5. kSpinningUp    (MasterConfig::speed.spin_up only; see "Speed phases") the drive motor
+//                     from its measured speed to the run's start speed in its own speed loop,
+//                     then back to CST with the target torque preset; the 0x6061 answer that
+//                     confirms CST (10) is t = 0.
+//   6. kReady         every commanded drive reports Operation enabled (and every monitored one
+//                     has sent a TPDO1), and the spin-up is over: "ready to cycle". The targets
+//                     are applied from the next finish_cycle() on.
 //
 // No torque other than 0 is ever sent before a drive reports Operation enabled: a node's RPDO
 // carries the controller's target only when the phase was kReady when finish_cycle() began, the
@@ -96,6 +100,42 @@
 //     operational would fault it (a drive's reaction to a loss of communication). It is left
 //     operational, untouched; from kStopped on there is no SYNC, so its synchronous TPDO1 stops.
 // A configuration needs at least one commanded node.
+//
+// Speed phases (MasterConfig::speed, for one commanded node: the drive motor that turns the
+// shaft). When either is asked for, that node's configuration also uploads 6502:00 (supported
+// drive modes) and, when it says CSV (bit 8), maps RPDO2 (0x300 + id, transmission type 1) to
+// 0x60FF:00/32 (target velocity) by the standard sequence. The mode used is CSV when bit 8 is
+// set, else PV (bit 2), else none.
+//   Spin-up: once every commanded drive is in Operation enabled (CST, torque 0), from the node's
+//     measured speed ω0 (its last TPDO1) to target_radps:
+//       CSV: 6060:00 = 9, 6061:00 uploaded and checked (= 9); 0x60FF in RPDO2 every cycle, from
+//            ω0 (so that entering the mode is bumpless), once 6061 says 9 ramped at accel_radps2
+//            to the target;
+//       PV:  6083:00 and 6084:00 = accel_radps2, 60FF:00 = the target (0x606C units), 6060:00 =
+//            3, 6061:00 checked (= 3): the drive's profile ramps;
+//       none: refused (kNoSpeedMode, naming 6502:00) unless |ω0 - target| <= tolerance: then
+//            kReady at once.
+//     Then the shaft must stay within ±tolerance_radps of the target for hold_ns (the TPDO1 of
+//     each cycle; CSV: with the ramp at its end); then the switch: the RPDO1 of the node carries
+//     the owner's target (its entry in finish_cycle()'s targets: the preset, the compensated
+//     loop's steady state) from this cycle on, which the drive ignores in a velocity mode, and
+//     6060:00 = 10 is sent and 6061:00 checked (= 10); that answer is t = 0 (phase kReady).
+//     Every other commanded node gets torque 0 throughout (the generator holds zero torque; a
+//     monitored one runs on its own controller). A spin-up not over within
+//       limit = 1.5 |target - ω0| / accel_radps2 + hold_ns + margin_ns
+//     of its start fails (kSpeedTimeout); a commanded drive that leaves Operation enabled fails
+//     it (kDriveFault, kLeftOperationEnabled); an SDO abort or timeout fails it. A failure
+//     leaves every drive disabled (controlword 0x0000, torque 0).
+//   Ramp stop (ramp_stop): begin_stop() with the node in Operation enabled (no fault, heartbeat
+//     not lost), beyond ±tolerance_radps and with a speed mode: torque 0, the node back to its
+//     speed loop (CSV: 6060:00 = 9, 0x60FF from its measured speed ramped to 0 at decel_radps2;
+//     PV: 6083:00 and 6084:00 = decel_radps2, 60FF:00 = 0, 6060:00 = 3), until its speed is
+//     within ±tolerance_radps (CSV: with the ramp at 0); then the walk down below, from the
+//     speed the report gives. A drive that leaves Operation enabled on its own (its quick stop,
+//     a fault, the heartbeat it lost) keeps its own reaction: the walk down goes on from there.
+//     Not at rest within 1.5 |ω| / decel_radps2 + margin_ns: kSpeedTimeout (step kStop).
+//   speed_report() gives the figures (mode, spin-up time, speed at t = 0, the holding torque
+//   before the switch, the preset, the speed at the disable).
 //
 // Stop (begin_stop()): target torque 0 at once; each drive in Operation enabled keeps 0x000F for
 // stop_zero_torque_cycles cycles (so that the zero target is actuated while the drive still
@@ -221,6 +261,19 @@ struct NodePlan {
   NodeTimeouts timeouts;
 };
 
+// The speed phases (see "Speed phases" above).
+struct SpeedPhasesConfig {
+  bool spin_up = false;    // the spin-up before t = 0
+  bool ramp_stop = false;  // the ramp to rest at the stop (false: the drive coasts)
+  std::size_t node = 0;    // the drive motor's index in MasterConfig::nodes (commanded)
+  double target_radps = 0.0;
+  double accel_radps2 = 10.0;
+  double decel_radps2 = 10.0;
+  double tolerance_radps = 0.2;
+  std::int64_t hold_ns = 1'000'000'000;
+  std::int64_t margin_ns = 2'000'000'000;
+};
+
 struct MasterConfig {
   std::vector<NodePlan> nodes;       // 1..kMasterMaxNodes, distinct ids
   std::uint8_t node_id = 16;         // the master's own (its heartbeat 0x700 + id)
@@ -228,6 +281,7 @@ struct MasterConfig {
   bool broadcast_reset = true;       // NMT reset communication to all [82 00], else [82 id] each
   std::uint8_t sync_counter_overflow = 0;  // 0: SYNC without counter; 2..240: with (0x1019)
   int stop_zero_torque_cycles = 1;         // 0..100
+  SpeedPhasesConfig speed;
 };
 
 // Setup: throw std::invalid_argument naming the field (validate(MasterConfig) checks each node,
@@ -240,6 +294,7 @@ enum class MasterPhase : std::uint8_t {
   kWaitBootUp,   // NMT reset communication sent
   kConfiguring,  // SDO checks and writes, node by node
   kEnabling,     // NMT start sent; the cycle walks the drives to Operation enabled, torque 0
+  kSpinningUp,   // the drive motor to the start speed in its speed loop, then back to CST
   kReady,        // every commanded drive in Operation enabled: the targets are applied
   kStopping,     // torque 0, the drives walked down to Ready to switch on
   kStopped,      // done; nothing more is sent (but the master's heartbeat)
@@ -256,24 +311,29 @@ enum class StartupStep : std::uint8_t {
   kVelocityUnit,
   kConfigure,
   kEnable,
+  kSupportedModes,  // 6502:00
+  kSpinUp,
   kStop,
 };
 const char* to_string(StartupStep s) noexcept;
 
 enum class MasterErrorKind : std::uint8_t {
   kNone,
-  kBootUpTimeout,     // no boot-up within the boot-up timeout
-  kSdoAbort,          // abort_code: from the drive, or sent by the master (aborted_by_master)
-  kSdoTimeout,        // no answer within the SDO timeout (abort 0x05040000 sent)
-  kSdoLength,         // an upload of `found` bytes where `expected` were expected
-  kWrongValue,        // a check failed: `found`, `expected`
-  kUnexpectedBootUp,  // the node reset during start-up or stop
-  kHeartbeatLost,     // during start-up or stop
-  kLeftOperational,   // the node's heartbeat left NMT operational while enabling
-  kNoTpdo,            // no TPDO1 within the state-step timeout of NMT start (any node)
-  kStateTimeout,      // a CiA 402 state not left within the state-step timeout (commanded)
-  kDriveFault,        // the drive is in Fault (reaction) and no fault reset was requested
-                      // (a commanded node)
+  kBootUpTimeout,         // no boot-up within the boot-up timeout
+  kSdoAbort,              // abort_code: from the drive, or sent by the master (aborted_by_master)
+  kSdoTimeout,            // no answer within the SDO timeout (abort 0x05040000 sent)
+  kSdoLength,             // an upload of `found` bytes where `expected` were expected
+  kWrongValue,            // a check failed: `found`, `expected`
+  kUnexpectedBootUp,      // the node reset during start-up or stop
+  kHeartbeatLost,         // during start-up or stop
+  kLeftOperational,       // the node's heartbeat left NMT operational while enabling
+  kNoTpdo,                // no TPDO1 within the state-step timeout of NMT start (any node)
+  kStateTimeout,          // a CiA 402 state not left within the state-step timeout (commanded)
+  kDriveFault,            // the drive is in Fault (reaction) and no fault reset was requested
+                          // (a commanded node)
+  kNoSpeedMode,           // spin-up: 6502:00 (found) has neither CSV nor PV, the shaft not at speed
+  kSpeedTimeout,          // spin-up or ramp stop: not at speed within timeout_ns
+  kLeftOperationEnabled,  // spin-up or ramp stop: a commanded drive left Operation enabled
 };
 const char* to_string(MasterErrorKind k) noexcept;
 
@@ -295,6 +355,9 @@ struct MasterError {
   DriveState state = DriveState::kNotReadyToSwitchOn;
   std::int64_t timeout_ns = 0;  // the timeout that expired
   std::uint16_t last_emcy = 0;  // the node's last EMCY code (kDriveFault)
+  double speed_radps = 0.0;     // kNoSpeedMode, kSpeedTimeout: the measured speed
+  double target_radps = 0.0;    // kNoSpeedMode, kSpeedTimeout: the speed wanted
+  double tolerance_radps = 0.0;
 
   explicit operator bool() const noexcept { return kind != MasterErrorKind::kNone; }
   // Real-time safe. The standard's text of abort_code.
@@ -369,6 +432,22 @@ struct NodeFeedback {
   double torque_nm = 0.0;
 };
 
+// The speed phases' figures (speed_report()).
+struct SpeedReport {
+  std::int8_t mode = 0;            // the velocity mode used: 9 CSV, 3 PV, 0 none
+  bool spun_up = false;            // the spin-up ended in kReady
+  double start_speed_radps = 0.0;  // ω0, measured when the spin-up began
+  std::int64_t spin_up_ns = 0;     // from the spin-up's start to t = 0
+  double speed_at_t0_radps = 0.0;  // the last TPDO1's speed when 6061 said 10
+  // The drive motor's torque actual (0x6077) in the last TPDO1 before the switch began: its speed
+  // loop's holding torque; and the preset sent in RPDO1 at the switch (N·m).
+  double holding_torque_nm = 0.0;
+  double preset_torque_nm = 0.0;
+  bool ramp_stopped = false;         // the stop ramped the shaft to rest
+  bool disabled = false;             // the walk down began (the node was sent 0x0007)
+  double disable_speed_radps = 0.0;  // the speed then
+};
+
 class Master {
  public:
   static constexpr std::size_t kFrameQueueCapacity = 64;
@@ -420,6 +499,9 @@ class Master {
   const MasterError& error() const noexcept { return error_; }
   const NodeStatus& status(std::size_t i) const noexcept { return nodes_[i].status; }
   const NodeFeedback& feedback(std::size_t i) const noexcept { return nodes_[i].feedback; }
+  const SpeedReport& speed_report() const noexcept { return speed_report_; }
+  // 6502:00 as uploaded (the speed phases' node; 0 before).
+  std::uint32_t supported_modes() const noexcept { return supported_modes_; }
 
  private:
   struct SdoOp {
@@ -428,9 +510,19 @@ class Master {
     StartupStep step = StartupStep::kConfigure;
     std::uint16_t index = 0;
     std::uint8_t subindex = 0;
-    std::uint8_t size = 0;    // download bytes
+    std::uint8_t size = 0;    // download bytes (an upload: the bytes expected)
     std::uint32_t value = 0;  // download value, or the expected upload value
     Check check = Check::kNone;
+    bool csv_only = false;    // skipped unless 6502:00 says CSV (bit 8)
+    bool keep_modes = false;  // the upload of 6502:00: kept in supported_modes_
+  };
+  // The speed phases' SDO sequence while the cycle runs (at most 6 transfers).
+  enum class SpeedStep : std::uint8_t {
+    kIdle,
+    kSelect,  // the sequence into the velocity mode
+    kRamp,    // ramping / holding (spin-up), ramping to rest (stop)
+    kSwitch,  // spin-up: the sequence back to CST
+    kDone,    // stop: at rest, walked down
   };
   struct PdoLayout {
     std::uint8_t length = 0;                                  // bytes
@@ -438,7 +530,7 @@ class Master {
     std::int8_t statusword = -1, velocity = -1, torque = -1;  // TPDO1 offsets (-1: absent)
   };
   struct Node {
-    explicit Node(const NodePlan& p);
+    Node(const NodePlan& p, bool speed_node);
     NodePlan plan;
     SdoClient sdo;
     std::vector<SdoOp> ops;
@@ -472,6 +564,18 @@ class Master {
   std::uint16_t run_step(Node& n) noexcept;
   std::uint16_t stop_step(Node& n) noexcept;
   MasterError node_error(const Node& n, MasterErrorKind k, StartupStep s) const noexcept;
+  std::int8_t speed_mode() const noexcept;
+  void seq_clear() noexcept;
+  void seq_add(bool upload, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
+               std::uint32_t value) noexcept;
+  void seq_start(std::int64_t now_ns) noexcept;
+  void on_seq_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept;
+  void seq_done(std::int64_t now_ns) noexcept;
+  bool begin_spin_up(std::int64_t now_ns) noexcept;
+  bool begin_ramp_stop(std::int64_t now_ns) noexcept;
+  void speed_cycle(Node& n, std::int16_t target, std::int64_t now_ns, std::int16_t& torque,
+                   bool& send_velocity) noexcept;
+  MasterError speed_error(const Node& n, MasterErrorKind k, StartupStep s) const noexcept;
 
   MasterConfig config_;
   std::vector<Node> nodes_;
@@ -485,6 +589,23 @@ class Master {
   std::int64_t reset_ns_ = 0;
   std::int64_t enable_ns_ = 0;
   bool cycle_begun_ = false;
+
+  // The speed phases.
+  std::uint32_t supported_modes_ = 0;
+  SpeedStep speed_step_ = SpeedStep::kIdle;
+  std::array<SdoOp, 6> seq_{};
+  std::size_t seq_count_ = 0;
+  std::size_t seq_pos_ = 0;
+  bool seq_active_ = false;
+  bool seq_pending_ = false;
+  double velocity_ref_radps_ = 0.0;  // CSV: the 0x60FF sent
+  double speed_goal_radps_ = 0.0;    // the spin-up's target or 0 (stop)
+  double ramp_radps2_ = 0.0;
+  std::int64_t speed_since_ns_ = 0;  // the phase's start (its time limit's origin)
+  std::int64_t speed_limit_ns_ = 0;
+  std::int64_t hold_since_ns_ = -1;  // within tolerance since (-1: not)
+  std::int64_t last_cycle_ns_ = 0;
+  SpeedReport speed_report_;
 
   std::array<can::Frame, kFrameQueueCapacity> frames_{};
   std::size_t frame_head_ = 0;

@@ -78,6 +78,12 @@ class ControllerCore {
   // clears every protective counter (not a latched fault: see reset_fault) and restarts the
   // self-tuning.
   void reset(double t0, double speed0) noexcept;
+  // Real-time safe. The net command u of the compensated loop's steady state under
+  // Delta T(t, omega) (Strategy::steady_state), what the first step after reset(t, omega) returns:
+  // the torque a spin-up presets before t = 0.
+  double steady_command(double t, double speed_radps) const noexcept {
+    return strategy_.steady_state(delta_torque(t, speed_radps)).command_nm;
+  }
   // Real-time safe. One cycle: fresh says whether fb is this cycle's feedback (otherwise the last
   // good one is held). The command is what goes on the bus.
   model::CommandMsg step(const model::FeedbackMsg& fb, bool fresh, double t,

@@ -178,7 +178,10 @@ bool ControllerNode::finish_cycle(double t, control::ControlRecord& rec,
 void ControllerNode::finish_startup_cycle(std::int64_t now_ns) noexcept {
   take_events(0.0);  // nothing is raised into the core before the master is ready
   std::array<std::int16_t, canopen::kMasterMaxNodes> targets{};
-  if (master_.phase() == canopen::MasterPhase::kSpinningUp) {
+  // (Also in the start-up cycle in which the switch was confirmed: the preset until the first
+  // command, never a zero in between.)
+  if (master_.phase() == canopen::MasterPhase::kSpinningUp ||
+      (master_.ready() && master_.speed_report().spun_up)) {
     // The preset for the switch to CST: the compensated loop's steady state at the first Delta T
     // (net: the generator holds zero torque; a measured one's own torque added).
     const double w = master_.feedback(kDriveIndex).velocity_radps;
@@ -194,7 +197,13 @@ void ControllerNode::finish_startup_cycle(std::int64_t now_ns) noexcept {
 }
 
 void ControllerNode::begin_stop(std::int64_t now_ns) noexcept {
-  master_.begin_stop(now_ns);
+  // A ramp to rest runs on the measured speed: not after a trip that says it is not to be
+  // trusted (the drive is disabled and the shaft coasts).
+  const control::FaultCause f = core_.fault();
+  const bool speed_trusted = f != control::FaultCause::kSensorFrozen &&
+                             f != control::FaultCause::kNonFinite &&
+                             f != control::FaultCause::kFeedbackMissing;
+  master_.begin_stop(now_ns, speed_trusted);
   flush();
 }
 

@@ -477,8 +477,11 @@ Master::Node::Node(const NodePlan& p, bool speed_node)
     remap(0x1400, 0x1600, 0x200u + p.node_id, rmap);
     remap(0x1800, 0x1A00, 0x180u + p.node_id, tmap);
   }
+  download(0x1017, 0, 2, p.heartbeat_producer_ms);
+  for (const SdoWrite& w : p.sdo_writes) download(w.index, w.subindex, w.size, w.value);
   if (speed_node) {
-    // The speed phases: the drive's modes, and for CSV the target velocity in RPDO2.
+    // The speed phases: the drive's modes, and for CSV the target velocity in RPDO2 (after the
+    // drive file's writes: a default layout that leaves RPDO2 not valid is the master's to set).
     upload(StartupStep::kSupportedModes, 0x6502, 0, 0, SdoOp::Check::kNone);
     ops.back().keep_modes = true;
     const std::size_t first = ops.size();
@@ -491,8 +494,6 @@ Master::Node::Node(const NodePlan& p, bool speed_node)
     download(0x1401, 1, 4, cob);
     for (std::size_t k = first; k < ops.size(); ++k) ops[k].csv_only = true;
   }
-  download(0x1017, 0, 2, p.heartbeat_producer_ms);
-  for (const SdoWrite& w : p.sdo_writes) download(w.index, w.subindex, w.size, w.value);
 
   std::uint8_t off = 0;
   for (const std::uint32_t e : rmap) {
@@ -1246,7 +1247,7 @@ void Master::finish_cycle(std::span<const std::int16_t> targets, std::int64_t no
   }
 }
 
-void Master::begin_stop(std::int64_t now_ns) noexcept {
+void Master::begin_stop(std::int64_t now_ns, bool ramp_allowed) noexcept {
   (void)now_ns;
   if (phase_ == MasterPhase::kStopping || phase_ == MasterPhase::kStopped) return;
   if (!started_) {
@@ -1271,7 +1272,7 @@ void Master::begin_stop(std::int64_t now_ns) noexcept {
   }
   seq_pending_ = false;
   speed_step_ = SpeedStep::kIdle;
-  begin_ramp_stop(now_ns);
+  if (ramp_allowed) begin_ramp_stop(now_ns);
 }
 
 // ---- the speed phases ----

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -459,6 +460,26 @@ TEST(MasterSpinUp, TheRampStopBringsTheShaftBelowTheToleranceThenDisablesTheDriv
     prev = v;
   }
   EXPECT_EQ(prev, 0.0);
+}
+
+TEST(MasterSpinUp, AfterAFrozenSensorTripTheStopDoesNotRampOnTheFrozenSpeed) {
+  // The protection latched sensor_frozen: the speed the TPDO reports is not the shaft's, and a
+  // ramp to rest held against it would never end. The drive is disabled at once, and coasts.
+  SpinRig r;
+  r.start_up();
+  ASSERT_TRUE(r.master.ready());
+  r.core.raise_fault(control::FaultCause::kSensorFrozen, 0.0);
+  const std::size_t rpdo2_before = r.sent_on(0x300u + r.drive_id()).size();
+  r.stop();
+  ASSERT_TRUE(r.master.stopped()) << canopen::describe(r.master.error());
+  EXPECT_FALSE(r.master.speed_report().ramp_stopped);
+  EXPECT_GT(r.master.speed_report().disable_speed_radps, r.op.speed_radps - 1.0);
+  EXPECT_EQ(r.sent_on(0x300u + r.drive_id()).size(), rpdo2_before);  // no velocity sent
+  const auto reqs = r.sdo_requests();
+  EXPECT_EQ(
+      std::count_if(reqs.begin(), reqs.end(),
+                    [](const auto& q) { return is_request(q, 0x2F, 0x6060, 0) && q[4] == 9; }),
+      1);  // the spin-up's only
 }
 
 TEST(MasterSpinUp, WithoutTheRampStopTheDriveIsDisabledAtSpeedAndCoasts) {

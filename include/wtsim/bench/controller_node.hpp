@@ -23,7 +23,9 @@
 // zero torque; a measured generator's own torque is added); the first cycle with the master ready
 // restarts the core in that steady state at the speed measured then (ControllerCore::reset).
 // After a trip or a stop request, once core.stopped(): begin_stop(now), and cycles until
-// master().stopped() (or failed()): torque 0, then the drives disabled (switched on but not
+// master().stopped() (or failed()): torque 0, (with the ramp stop) the drive motor ramped to rest
+// in its speed loop unless the trip says the measured speed is not to be trusted (sensor_frozen,
+// non_finite, feedback_missing: it coasts), then the drives disabled (switched on but not
 // enabled), and NMT pre-operational.
 //
 // Supervision into the core's protection (ControllerCore::raise_fault): a drive's fault bit

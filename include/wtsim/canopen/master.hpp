@@ -102,9 +102,10 @@
 // A configuration needs at least one commanded node.
 //
 // Speed phases (MasterConfig::speed, for one commanded node: the drive motor that turns the
-// shaft). When either is asked for, that node's configuration also uploads 6502:00 (supported
-// drive modes) and, when it says CSV (bit 8), maps RPDO2 (0x300 + id, transmission type 1) to
-// 0x60FF:00/32 (target velocity) by the standard sequence. The mode used is CSV when bit 8 is
+// shaft). When either is asked for, that node's configuration ends (after the drive file's
+// writes) with the upload of 6502:00 (supported drive modes) and, when it says CSV (bit 8), the
+// mapping of RPDO2 (0x300 + id, transmission type 1) to 0x60FF:00/32 (target velocity) by the
+// standard sequence. The mode used is CSV when bit 8 is
 // set, else PV (bit 2), else none.
 //   Spin-up: once every commanded drive is in Operation enabled (CST, torque 0), from the node's
 //     measured speed ω0 (its last TPDO1) to target_radps:
@@ -476,8 +477,9 @@ class Master {
   // missing ones are 0; a monitored node's is ignored), stepping the CiA 402 state machine; see
   // the torque rule above.
   void finish_cycle(std::span<const std::int16_t> targets_permille, std::int64_t now_ns) noexcept;
-  // Real-time safe. The clean stop (see above).
-  void begin_stop(std::int64_t now_ns) noexcept;
+  // Real-time safe. The clean stop (see above); ramp_allowed false: no ramp to rest whatever
+  // MasterConfig::speed says (the owner does not trust the measured speed: a frozen sensor).
+  void begin_stop(std::int64_t now_ns, bool ramp_allowed = true) noexcept;
   // Real-time safe. "Recover" node i: the fault reset edge when it is in Fault, then (in kReady)
   // the walk back to Operation enabled. Held until the node's next statusword is acted on (and
   // dropped then if the drive is not in Fault); start() forgets it, so --reset-drive-fault calls

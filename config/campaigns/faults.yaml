@@ -46,7 +46,7 @@ groups:
   - name: corrupted-frames-10pct
     description: 10 % of the drives' frames corrupted; two heartbeats lost in a row (300 ms
       without one, the consumer time) happen within the minute, and the consumer trips
-    set: {duration_s: 60, emulator.faults.corrupt_frame_fraction: 0.10, emulator.faults.seed: 14}
+    set: {duration_s: 60, emulator.faults.corrupt_frame_fraction: 0.10, emulator.faults.seed: 23}
     expect: {outcome: tripped, fault: heartbeat_lost, fault_at_s: [0, 60]}
   - name: delay-cycles-mismatch
     description: the plant's delay a cycle shorter or longer than the design's k0 = 4

@@ -1,7 +1,9 @@
 # The paper's section 4: the Table 1 bench (T = 40 ms, J_s = 0.72 kg m^2, delay (4, 0.5)) under
 # turbulent wind, the corrector of ref. [10] against the proposed suppressor at multiples 2.5
 # and 10, each beside the real turbine (Figs. 5, 9-12); and Fig. 4, the acceleration deviation
-# under a unit sinusoidal Delta T against the multiple.
+# under a unit sinusoidal Delta T against the multiple. Every run starts as the paper's do, at
+# speed (bench.start: at_speed: the shaft waits at the start speed for t = 0), not from rest
+# through the drive's spin-up as a bench run does.
 name: paper
 description: Wang et al., inertia compensation with a fractional-order delay deviation suppressor
 base: ../scenarios/table1.yaml
@@ -9,6 +11,7 @@ groups:
   - name: turbulent
     set:
       duration_s: 300
+      bench.start: at_speed
     matrix:
       compensation.multiple: [2.5, 10]
       compensation.strategy: [corrector, suppressor]
@@ -19,18 +22,21 @@ groups:
       duration_s: 300
       compensation.multiple: 10
       compensation.strategy: suppressor
+      bench.start: at_speed
     matrix:
       bench.bus: [canopen, ideal]
   - name: conventional
     set:
       duration_s: 60
       compensation.strategy: conventional
+      bench.start: at_speed
     matrix:
       compensation.multiple: [2.5, 10]
   - name: fig4
     set:
       duration_s: 60
       bench.bus: ideal         # the algorithm alone, without the CANopen wire's quantisation
+      bench.start: at_speed
       input: {type: torque_sine, frequency_hz: 1.0, amplitude_nm: 1.0}
       protection.underspeed_radps: -20   # the linear test runs about standstill
     matrix:

@@ -9,9 +9,22 @@ bench:
   substep_s: 0.001        # shaft integration sub-step of the emulator
   bus: canopen            # CANopen frames through the master and the emulated CiA 402 drives
                           # (canopen), or the controller's messages as they are (ideal)
+  # start: at_rest        # the default on CANopen: the shaft at rest at power-up, the drive's
+                          # spin-up to the start speed, t = 0 at its switch to CST, as on a
+                          # bench; at_speed: the paper's idealised start, the shaft waiting at
+                          # speed (the ideal bus's only start)
+  # initial_speed_radps:  # the start speed; default the MPPT speed at the first wind
   delay:
     k0: 4                 # integer part of the command delay, cycles
     lambda: 0.5           # fractional part
+startup:                  # the drive motor's spin-up before t = 0 (CANopen, from rest)
+  accel_radps2: 40.0      # its ramp (CSV: 0x60FF every cycle; PV: 0x6083/0x6084)
+  speed_tolerance_radps: 0.2  # within this of the start speed ...
+  hold_s: 0.5             # ... for this long, then the switch to CST (t = 0)
+  timeout_margin_s: 2.0   # the time limit: 1.5 x step/accel + hold + this
+shutdown:
+  mode: ramp              # ramp: back to the speed loop, down to rest, then disabled; coast
+  decel_radps2: 40.0
 compensation:
   strategy: suppressor    # none | conventional | corrector | suppressor
   multiple: 10.0          # M, J_t = M J_s

@@ -102,7 +102,8 @@ int run(const Options& o) {
                                wind ? &*wind : nullptr);
   const sim::OperatingPoint op = sim::initial_operating_point(s);
   core.reset(0.0, op.speed_radps);
-  canopen::Master master(bench::master_config(s.can));
+  // The drive motor is brought from wherever its shaft is to the start speed (the spin-up).
+  canopen::Master master(bench::master_config(sim::bus_config(s, op, true)));
   std::vector<std::uint32_t> ids;  // what the master hears: TPDO1, SDO answers, EMCY, NMT
   for (std::size_t i = 0; i < master.node_count(); ++i) {
     const std::uint32_t n = master.plan(i).node_id;
@@ -219,8 +220,16 @@ int run(const Options& o) {
   } else if (!master.ready()) {
     stopped_by = "signal";
   } else {
-    spdlog::info("wtsim-controller: drives in Operation enabled after {:.3f} s",
-                 static_cast<double>(startup_end - startup_begin) * 1e-9);
+    const canopen::SpeedReport& sr = master.speed_report();
+    spdlog::info(
+        "wtsim-controller: drives in Operation enabled after {:.3f} s; spin-up ({}) from {:.3f} "
+        "to {:.3f} rad/s in {:.3f} s, holding {:.3f} N m, preset {:.3f} N m",
+        static_cast<double>(startup_end - startup_begin) * 1e-9,
+        sr.mode == canopen::kModeCsv  ? "CSV"
+        : sr.mode == canopen::kModePv ? "PV"
+                                      : "none",
+        sr.start_speed_radps, sr.speed_at_t0_radps, static_cast<double>(sr.spin_up_ns) * 1e-9,
+        sr.holding_torque_nm, sr.preset_torque_nm);
   }
   const bool run_cycles = master.ready();
   const std::int64_t t0 = timer.deadline();
@@ -283,8 +292,9 @@ int run(const Options& o) {
   std::uint64_t stop_cycles = 0;  // SYNC and RPDOs with torque 0 until the drives are disabled
   if (master.phase() != canopen::MasterPhase::kIdle && !master.stopped()) {
     node.begin_stop(stop_begin);
-    // Bounded: each drive state has its state-step timeout inside the master (then kFailed).
-    for (int k = 0; k < 500 && !master.stopped() && !master.failed(); ++k) {
+    // Bounded: each drive state has its state-step timeout inside the master (then kFailed),
+    // the ramp to rest its time limit.
+    for (int k = 0; k < 100000 && !master.stopped() && !master.failed(); ++k) {
       ++stop_cycles;
       timer.finish_cycle();
       zero_torque_cycle();
@@ -324,6 +334,8 @@ int run(const Options& o) {
   j["targets_clamped"] = ns.targets_clamped;
   j["startup_s"] = static_cast<double>(startup_end - startup_begin) * 1e-9;
   j["startup_cycles"] = startup_cycles;
+  j["speed_phases"] = master.speed_report();  // the spin-up and the stop (its ramp)
+  j["shutdown_mode"] = s.can.speed.ramp_stop ? "ramp" : "coast";
   j["stop_s"] = static_cast<double>(rt::monotonic_ns() - stop_begin) * 1e-9;
   j["stop_cycles"] = stop_cycles;
   j["syncs_sent"] = ns.syncs_sent;

@@ -97,6 +97,7 @@ int run(const Options& o) {
   const auto step_ns = static_cast<std::int64_t>(std::llround(ec.substep_s * 1e9));
   const std::int64_t t0 = rt::monotonic_ns();
   bench::EmulatorNode node(core, drive, generator ? &*generator : nullptr, logged, t0, law);
+  node.run_from_power_on();     // a shaft that never waits: physics from power-up
   node.epoch_at_first_cycle();  // the scenario's times (faults, delay change) from the master's t =
                                 // 0
   node.power_on(t0);

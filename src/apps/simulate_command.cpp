@@ -32,6 +32,7 @@ int run_simulate(const SimulateOptions& o) {
   j["strategy"] = std::string(control::to_string(s.controller.strategy));
   j["multiple"] = s.controller.design.multiple;
   j["initial_speed_radps"] = r.initial_speed_radps;
+  if (r.spin_up) j["spin_up"] = *r.spin_up;
   if (!o.out.empty()) {
     std::filesystem::create_directories(o.out);
     io::write_file_atomically(std::filesystem::path(o.out) / "telemetry.csv",
@@ -66,6 +67,17 @@ int run_simulate(const SimulateOptions& o) {
     std::printf("%s: strategy %s, M = %g, %d cycles, %s\n", o.scenario.c_str(),
                 std::string(control::to_string(s.controller.strategy)).c_str(),
                 s.controller.design.multiple, m.cycles, how);
+    if (r.spin_up) {
+      const canopen::SpeedReport& u = *r.spin_up;
+      std::printf(
+          "  from rest: spin-up (%s) from %.3f to %.3f rad/s in %.2f s, torque step at the "
+          "switch %.3f N m\n",
+          u.mode == canopen::kModeCsv  ? "CSV"
+          : u.mode == canopen::kModePv ? "PV"
+                                       : "none",
+          u.start_speed_radps, u.speed_at_t0_radps, static_cast<double>(u.spin_up_ns) * 1e-9,
+          u.preset_torque_nm - u.holding_torque_nm);
+    }
     if (!m.deviations) {
       std::printf("  no deviation metrics: the run stopped before its metrics window\n");
       return 0;

@@ -45,6 +45,8 @@ canopen::MasterConfig master_config(const BusConfig& b) {
     g.commanded = b.generator_mode == GeneratorMode::kCommanded;
     m.nodes.push_back(g);
   }
+  m.speed = b.speed;
+  m.speed.node = kDriveIndex;
   return m;
 }
 

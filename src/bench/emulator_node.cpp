@@ -29,6 +29,7 @@ EmulatorNode::EmulatorNode(emulator::EmulatorCore& core, canopen::DriveDevice& d
 }
 
 void EmulatorNode::power_on(std::int64_t now_ns) noexcept {
+  origin_ns_ = now_ns;
   for (std::size_t i = 0; i < count_; ++i) {
     Machine& m = machines_[i];
     m.device->power_on(now_ns);
@@ -64,19 +65,11 @@ void EmulatorNode::flush(bool withhold_tpdos) noexcept {
 
 void EmulatorNode::on_sync(const can::Frame& f, std::int64_t now_ns) noexcept {
   ++stats_.syncs;
-  if (auto_epoch_ && epoch_ns_ == kNoEpoch) {
-    bool enabled = true;
-    for (std::size_t i = 0; i < count_; ++i) {
-      const Machine& m = machines_[i];
-      if (!m.local && m.device->drive_state() != canopen::DriveState::kOperationEnabled) {
-        enabled = false;
-      }
-    }
-    if (enabled) epoch_ns_ = now_ns;
-  }
-  const double t = time_s(now_ns);
-  // Before t = 0 (an offline start-up, before set_epoch()) the shaft waits for the run.
-  const bool running = now_ns >= epoch_ns_;
+  if (auto_epoch_) find_epoch(now_ns);
+  const double t = core_time_s(now_ns);
+  // Before t = 0 (an offline start-up, before set_epoch()) the shaft waits for the run, unless it
+  // runs from power-up.
+  const bool running = runs_ || now_ns >= epoch_ns_;
   const std::optional<emulator::ShaftSample> s =
       running ? core_.on_sync(t)
               : std::optional<emulator::ShaftSample>(emulator::ShaftSample{
@@ -87,7 +80,8 @@ void EmulatorNode::on_sync(const can::Frame& f, std::int64_t now_ns) noexcept {
   for (std::size_t i = 0; i < count_; ++i) {
     Machine& m = machines_[i];
     if (!m.local) continue;
-    const double tg = law_.torque_nm(law_.context, v.speed_radps, t);
+    const double tg =
+        law_.torque_nm(law_.context, v.speed_radps, epoch_found() ? time_s(now_ns) : 0.0);
     const canopen::DriveDevice& d = *m.device;
     const double permille = std::round(tg / d.torque_unit_nm());
     const auto target = static_cast<std::int16_t>(std::clamp(permille, -32768.0, 32767.0));
@@ -148,8 +142,23 @@ void EmulatorNode::handle(const can::Frame& f, std::int64_t now_ns) noexcept {
   poll(now_ns);
 }
 
+void EmulatorNode::find_epoch(std::int64_t now_ns) noexcept {
+  const bool velocity = machines_[0].device->speed_mode();
+  if (runs_ && epoch_found() && velocity && now_ns - epoch_ns_ < kEpochConfirmNs) {
+    // The master spins the shaft up: its t = 0 is after the switch back to CST.
+    epoch_ns_ = kNoEpoch;
+    core_.set_schedule_epoch(kNothingScheduled);
+  }
+  if (epoch_found() || (runs_ && velocity)) return;
+  for (std::size_t i = 0; i < count_; ++i) {
+    const Machine& m = machines_[i];
+    if (!m.local && m.device->drive_state() != canopen::DriveState::kOperationEnabled) return;
+  }
+  set_epoch(now_ns);
+}
+
 void EmulatorNode::own_torques(std::int64_t now_ns) noexcept {
-  const double t = time_s(now_ns);
+  const double t = core_time_s(now_ns);
   for (std::size_t i = 0; i < count_; ++i) {
     Machine& m = machines_[i];
     switch (m.device->torque_mode()) {
@@ -186,7 +195,7 @@ void EmulatorNode::poll(std::int64_t now_ns) noexcept {
     }
   }
   own_torques(now_ns);
-  core_.advance_to(time_s(now_ns));
+  core_.advance_to(core_time_s(now_ns));
   stats_.output_overflows = 0;
   for (std::size_t i = 0; i < count_; ++i) {
     stats_.output_overflows += machines_[i].device->counters().output_overflows;

@@ -441,26 +441,27 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
   w.line();
 
   // ---- spin-up ----
-  w.line("# --- spin-up (a comment only: the drive-file schema has no spin-up keys yet) ---");
+  // (The master reads 0x6502 itself at each start-up and chooses the same way: no key.)
+  w.line("# --- spin-up (the master reads 0x6502 at each start-up and chooses as here) ---");
   const SpinUpMode spin = spin_up_mode(f);
   const std::string modes = f.supported_modes.known() ? hex(f.supported_modes.value) : "";
   switch (spin) {
     case SpinUpMode::kCsv:
       w.comment("spin-up: CSV (mode 9): 0x6502 (supported modes) = " + modes +
-                " has bit 8 (cyclic synchronous velocity): a start from rest would send the "
-                "target velocity 0x60FF every cycle.");
+                " has bit 8 (cyclic synchronous velocity): the master maps RPDO2 to the "
+                "target velocity 0x60FF and sends it every cycle of the spin-up.");
       w.choose("spin-up: CSV (mode 9): 0x6502 = " + modes + " has bit 8");
       break;
     case SpinUpMode::kPv:
       w.comment("spin-up: PV (mode 3): 0x6502 (supported modes) = " + modes +
-                " has bit 2 (profile velocity) but not bit 8 (CSV): a start from rest would "
-                "set 0x60FF once, with 0x6083/0x6084 as the ramps.");
+                " has bit 2 (profile velocity) but not bit 8 (CSV): the spin-up sets 0x60FF "
+                "once, with 0x6083/0x6084 as the ramps.");
       w.choose("spin-up: PV (mode 3): 0x6502 = " + modes + " has bit 2, not bit 8");
       break;
     case SpinUpMode::kNone:
       w.comment("spin-up: none: 0x6502 (supported modes) = " + modes +
-                " has neither bit 8 (CSV) nor bit 2 (PV): a start from rest would be refused "
-                "(start the run at standstill, or bring the shaft up by other means).");
+                " has neither bit 8 (CSV) nor bit 2 (PV): a start from rest is refused "
+                "(naming 0x6502) unless the shaft is already at the start speed.");
       w.choose("spin-up: none: 0x6502 = " + modes + " has neither CSV nor PV");
       break;
     case SpinUpMode::kUnknown:
@@ -587,7 +588,11 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
             pdo + " (COB-ID " + hex(p.cob_id.value & 0x1FFFFFFFu, 3) +
             ") is valid as the drive ships" + (mapped.empty() ? "" : ", " + list_text(mapped)) +
             ": the master does not use it, so it is made not valid (bit 31) and " +
-            (tx ? "does not load the bus." : "no frame on its COB-ID can write the drive."));
+            (tx ? "does not load the bus."
+             : n == 1 && spin_up_mode(f) == SpinUpMode::kCsv
+                 ? "no frame on its COB-ID can write the drive (the master maps it to "
+                   "0x60FF itself for the spin-up, after these writes)."
+                 : "no frame on its COB-ID can write the drive."));
         writes.push_back(x);
         w.choose("sdo_writes " + object_name(comm, 1) + " = " + x.value + " (" + pdo +
                  " made not valid: valid by default)");

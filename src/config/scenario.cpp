@@ -1,5 +1,7 @@
 #include "wtsim/config/scenario.hpp"
 
+#include <cmath>
+
 #include "wtsim/config/drive_file.hpp"
 #include "wtsim/config/yaml_reader.hpp"
 #include "wtsim/ident/recursive.hpp"
@@ -157,6 +159,13 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   } else {
     bench.number("initial_speed_radps", Range{}, 0.0);  // mark as known
   }
+  const std::string start =
+      bench.choice("start", {"at_rest", "at_speed"}, s.canopen_bus ? "at_rest" : "at_speed");
+  if (start == "at_rest" && !s.canopen_bus) {
+    bench.fail("start", "at_speed with bench.bus: ideal (only a CANopen bench spins up from rest)");
+  }
+  s.start =
+      start == "at_rest" ? sim::BenchConfig::Start::kAtRest : sim::BenchConfig::Start::kAtSpeed;
   const MapReader delay = bench.map("delay");
   d.delay_cycles = delay.integer("k0", 0, model::kMaxDelayCycles);
   d.delay_fraction = delay.number("lambda", Range{0.0, 1.0, false, true});
@@ -326,7 +335,27 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     }
     s.controller.generator_measured = bc.generator_mode == bench::GeneratorMode::kMeasured;
   }
+  {
+    // The drive motor's spin-up before t = 0 and its stop (canopen::SpeedPhasesConfig).
+    canopen::SpeedPhasesConfig& v = s.can.speed;
+    if (auto u = doc.optional_map("startup")) {
+      v.accel_radps2 = u->number("accel_radps2", Range{0.0, 1e5, true, false}, v.accel_radps2);
+      v.tolerance_radps =
+          u->number("speed_tolerance_radps", Range{0.0, 1e3, true, false}, v.tolerance_radps);
+      v.hold_ns = std::llround(1e9 * u->number("hold_s", Range{0.0, 600.0}, v.hold_ns * 1e-9));
+      v.margin_ns =
+          std::llround(1e9 * u->number("timeout_margin_s", Range{0.0, 3600.0}, v.margin_ns * 1e-9));
+      u->finish();
+    }
+    if (auto d2 = doc.optional_map("shutdown")) {
+      v.ramp_stop = d2->choice("mode", {"ramp", "coast"}, v.ramp_stop ? "ramp" : "coast") == "ramp";
+      v.decel_radps2 = d2->number("decel_radps2", Range{0.0, 1e5, true, false}, v.decel_radps2);
+      d2->finish();
+    }
+  }
   if (auto em = doc.optional_map("emulator")) {
+    s.power_up_speed_radps =
+        em->number("initial_speed_radps", Range{-1e4, 1e4}, s.power_up_speed_radps);
     e.watchdog_cycles = em->integer("watchdog_cycles", 0, 100000, e.watchdog_cycles);
     if (em->has("torque_limit_nm")) {
       e.torque_limit_nm = em->number("torque_limit_nm", Range{0.0, 1e6, true, false});

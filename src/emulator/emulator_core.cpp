@@ -53,13 +53,14 @@ std::optional<ShaftSample> EmulatorCore::on_sync(double t) noexcept {
   last_sync_t_ = t;
   if (syncs_seen_ < 2) ++syncs_seen_;
   ++stats_.syncs;
-  if (in_burst(t) || (c_.faults.drop_feedback_fraction > 0.0 &&
-                      uniform01(rng_) < c_.faults.drop_feedback_fraction)) {
+  const double ts = t - schedule_epoch_s_;  // the scenario's time
+  if (in_burst(ts) || (c_.faults.drop_feedback_fraction > 0.0 &&
+                       uniform01(rng_) < c_.faults.drop_feedback_fraction)) {
     ++stats_.feedback_dropped;
     return std::nullopt;
   }
   double w = plant_.speed();
-  if (c_.faults.freeze_speed_at_s >= 0.0 && t >= c_.faults.freeze_speed_at_s) {
+  if (c_.faults.freeze_speed_at_s >= 0.0 && ts >= c_.faults.freeze_speed_at_s) {
     if (!frozen_) {
       frozen_ = true;
       frozen_speed_ = w;
@@ -82,7 +83,7 @@ void EmulatorCore::on_actuated(double drive_nm, double generator_nm, unsigned ma
   // there is none).
   const bool at_sync = syncs_seen_ > 0 && last_sync_t_ == t;
   const double cycle_sync = at_sync && syncs_seen_ > 1 ? previous_sync_t_ : t - c_.period_s;
-  double at = cycle_sync + delay_.for_cycle(cycle_sync) + jitter;
+  double at = cycle_sync + delay_.for_cycle(cycle_sync - schedule_epoch_s_) + jitter;
   if (at < t) {
     ++stats_.commands_late;
     at = t;
@@ -102,7 +103,8 @@ void EmulatorCore::on_actuated(double drive_nm, double generator_nm, unsigned ma
     ++stats_.commands_dropped;
     return;
   }
-  (delay_.changed(cycle_sync) ? applied_delay_after_ : applied_delay_).record(at - cycle_sync);
+  (delay_.changed(cycle_sync - schedule_epoch_s_) ? applied_delay_after_ : applied_delay_)
+      .record(at - cycle_sync);
   std::size_t i = count_;
   while (i > 0 && pending_[i - 1].time > at) {  // equal times keep their order
     pending_[i] = pending_[i - 1];

@@ -259,3 +259,21 @@ void from_json(const json& j, Metrics& m) {
 }
 
 }  // namespace wtsim::sim
+
+namespace wtsim::canopen {
+void to_json(nlohmann::json& j, const SpeedReport& r) {
+  j = {{"mode", r.mode == kModeCsv  ? "CSV"
+                : r.mode == kModePv ? "PV"
+                                    : "none"},
+       {"spun_up", r.spun_up},
+       {"from_speed_radps", r.start_speed_radps},
+       {"spin_up_s", static_cast<double>(r.spin_up_ns) * 1e-9},
+       {"speed_at_t0_radps", r.speed_at_t0_radps},
+       {"holding_torque_nm", r.holding_torque_nm},
+       {"preset_torque_nm", r.preset_torque_nm},
+       {"torque_step_nm", r.preset_torque_nm - r.holding_torque_nm},
+       {"ramped_to_rest", r.ramp_stopped},
+       {"disabled", r.disabled},
+       {"disable_speed_radps", r.disable_speed_radps}};
+}
+}  // namespace wtsim::canopen

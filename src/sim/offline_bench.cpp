@@ -25,6 +25,24 @@
 
 namespace wtsim::sim {
 
+bool starts_at_rest(const BenchConfig& b) {
+  return b.canopen_bus && b.start == BenchConfig::Start::kAtRest;
+}
+
+OperatingPoint reference_start(const BenchConfig& b, double first_speed_radps) {
+  if (!starts_at_rest(b)) return initial_operating_point(b);
+  BenchConfig at_t0 = b;
+  at_t0.initial_speed_radps = first_speed_radps;
+  return initial_operating_point(at_t0);
+}
+
+bench::BusConfig bus_config(const BenchConfig& b, const OperatingPoint& op, bool spin_up) {
+  bench::BusConfig c = b.can;
+  c.speed.spin_up = spin_up;
+  c.speed.target_radps = op.speed_radps;
+  return c;
+}
+
 OperatingPoint initial_operating_point(const BenchConfig& b) {
   const control::ControllerConfig& cc = b.controller;
   OperatingPoint op;
@@ -47,7 +65,8 @@ OperatingPoint initial_operating_point(const BenchConfig& b) {
 emulator::EmulatorConfig emulator_config(const BenchConfig& b, const OperatingPoint& op) {
   emulator::EmulatorConfig e = b.emulator;
   e.period_s = b.controller.design.period_s;
-  e.initial_speed_radps = op.speed_radps;
+  // A CANopen bench that starts at rest powers up with its shaft at power_up_speed_radps.
+  e.initial_speed_radps = starts_at_rest(b) ? b.power_up_speed_radps : op.speed_radps;
   // The ideal bus: the steady state's command held before t = 0 (net u: the drive u + T_g against
   // the generator's T_g when there is one). CANopen: no torque before the drives are enabled and
   // their first target takes effect (a measured generator's own controller brakes from the
@@ -112,11 +131,11 @@ class IdealBus {
 // bus, in virtual time (nothing waits: every frame sent is there for the other side at once).
 class CanopenBus {
  public:
-  CanopenBus(const BenchConfig& s, control::ControllerCore& core, emulator::EmulatorCore& emu,
-             const model::Turbine* turbine)
+  CanopenBus(const BenchConfig& s, const OperatingPoint& op, control::ControllerCore& core,
+             emulator::EmulatorCore& emu, const model::Turbine* turbine)
       : period_ns_(std::llround(s.controller.design.period_s * 1e9)),
         wire_(frames_.drive(), s.emulator.faults.corrupt_frame_fraction, s.emulator.faults.seed),
-        master_(bench::master_config(s.can)),
+        master_(bench::master_config(bus_config(s, op, starts_at_rest(s)))),
         node_(core, master_, frames_.controller(), s.can.generator_mode),
         drive_(bench::emulated_device_config(s.can.drive, s.can.master_node,
                                              s.can.drive_consumer_ms, s.emulator.torque_limit_nm,
@@ -130,10 +149,13 @@ class CanopenBus {
     if (mode == bench::GeneratorMode::kMeasured) law = {&generator_law, turbine};
     emulator_.emplace(emu, drive_, generator_ ? &*generator_ : nullptr, wire_,
                       std::numeric_limits<std::int64_t>::max(), law);
+    // From rest: the shaft runs from power-up, as the pair's; at speed it waits for t = 0.
+    if (starts_at_rest(s)) emulator_->run_from_power_on();
   }
 
-  // The start-up, from power on to every drive in Operation enabled; throws std::runtime_error
-  // with the master's error when it fails.
+  // The start-up, from power on to every drive in Operation enabled (and, from rest, through
+  // the spin-up to the switch to CST); throws std::runtime_error with the master's error when it
+  // fails.
   void start_up() {
     wire_.set_active(false);  // the injected faults act on the run, not on the configuration
     std::int64_t now = 0;
@@ -310,7 +332,7 @@ RunResult recorded_run(const BenchConfig& s, std::vector<control::ControlRecord>
     wind.emplace(model::Wind::build(s.wind, s.duration_s));
   }
   RunResult r;
-  const OperatingPoint op = initial_operating_point(s);
+  const OperatingPoint op = reference_start(s, records.empty() ? 0.0 : records.front().speed_radps);
   r.initial_speed_radps = op.speed_radps;
   References refs(s, op, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr);
   refs.reserve(r.telemetry, records.size());
@@ -355,16 +377,19 @@ RunResult run_offline(const BenchConfig& s) {
   std::optional<IdealBus> ideal;
   std::optional<CanopenBus> bus;
   if (s.canopen_bus) {
-    bus.emplace(s, controller, emu, turbine ? &*turbine : nullptr);
+    bus.emplace(s, op, controller, emu, turbine ? &*turbine : nullptr);
     bus->start_up();
   } else {
     ideal.emplace(controller, emu, s.can.generator_mode, turbine ? &*turbine : nullptr);
   }
+  if (bus && starts_at_rest(s)) r.spin_up = bus->master().speed_report();
 
-  References refs(s, op, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr);
+  // From rest the run begins where the spin-up left the shaft (within its tolerance of w0): the
+  // references start at the first cycle's measured speed (reference_start).
+  std::optional<References> refs;
 
   Telemetry& tel = r.telemetry;
-  refs.reserve(tel, cycles);
+
   for (std::size_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     // One cycle of the conversation, in virtual time: nothing waits, every frame is there.
@@ -375,7 +400,13 @@ RunResult run_offline(const BenchConfig& s) {
       ideal->cycle(t, rec);
     }
 
-    refs.add(rec, tel);
+    if (!refs) {
+      const OperatingPoint op0 = reference_start(s, rec.speed_radps);
+      r.initial_speed_radps = op0.speed_radps;
+      refs.emplace(s, op0, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr);
+      refs->reserve(tel, cycles);
+    }
+    refs->add(rec, tel);
     tel.records.push_back(rec);
 
     // The controller's protection latched a fault: the run ends once its ramp is over.

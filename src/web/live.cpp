@@ -152,21 +152,26 @@ LiveFeed::LiveFeed(const sim::BenchConfig& s, const model::Turbine* turbine,
       period_(s.controller.design.period_s),
       history_s_(history_s),
       settle_s_(static_cast<double>(sim::metrics_settle_samples(s)) * period_),
-      refs_(s, sim::initial_operating_point(s), turbine, wind),
+      config_(s),
+      turbine_(turbine),
+      wind_(wind),
       ring_(static_cast<std::size_t>(std::ceil(history_s / period_)) + 1) {
   scenario_ = {{"strategy", std::string(control::to_string(s.controller.strategy))},
                {"multiple", s.controller.design.multiple},
                {"period_s", period_},
                {"duration_s", s.duration_s},
                {"settle_s", settle_s_}};
-  refs_.reserve(scratch_, 2);
 }
 
 void LiveFeed::push(const LiveSample& x) {
   // The references first, outside the lock: only this thread touches refs_ and scratch_. The
   // scratch keeps the last cycle's entry (References::add takes an empty one for the first
   // cycle, whose acceleration is 0).
-  refs_.add(x.rec, scratch_);
+  if (!refs_) {
+    refs_.emplace(config_, sim::reference_start(config_, x.rec.speed_radps), turbine_, wind_);
+    refs_->reserve(scratch_, 2);
+  }
+  refs_->add(x.rec, scratch_);
   const Point p{x.rec,
                 scratch_.ref_speed.back(),
                 scratch_.ref_accel.back(),

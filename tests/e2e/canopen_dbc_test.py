@@ -47,8 +47,8 @@ class Dbc(unittest.TestCase):
         d = self.dbc
         self.assertEqual(d.nodes, ["MASTER", "DRIVE", "GENERATOR"])
         self.assertEqual(sorted(d.messages), [0x000, 0x080, 0x081, 0x082, 0x181, 0x182, 0x201,
-                                              0x202, 0x581, 0x582, 0x601, 0x602, 0x701, 0x702,
-                                              0x710])
+                                              0x202, 0x301, 0x581, 0x582, 0x601, 0x602, 0x701,
+                                              0x702, 0x710])
         self.assertEqual(d.messages[0x080].length, 0)
         self.assertEqual(d.messages[0x080].signals, [])
         for fid, length in ((0x000, 2), (0x081, 8), (0x181, 8), (0x201, 4), (0x601, 8),
@@ -58,6 +58,10 @@ class Dbc(unittest.TestCase):
         v = d.messages[0x182].signal("generator_velocity_actual")
         self.assertEqual((v.start, v.length, v.little_endian, v.signed, v.scale, v.unit),
                          (16, 32, True, True, 0.001, "rpm"))
+        # RPDO2 of the drive motor: target velocity 0x60FF, the spin-up's (CSV).
+        tv = d.messages[0x301].signal("drive_target_velocity")
+        self.assertEqual((tv.start, tv.length, tv.little_endian, tv.signed, tv.scale, tv.unit),
+                         (0, 32, True, True, 0.001, "rpm"))
         t = d.messages[0x201].signal("drive_target_torque")
         self.assertEqual((t.start, t.length, t.signed, t.scale), (16, 16, True, 1.0))
         self.assertIn("0.1 N m", t.comment)

@@ -154,8 +154,9 @@ def main():
            f"{session.unexplained[:3]})")
     failed = [str(t) for t in session.sdo if t.result != "ok"]
     # Per drive: upload 1000:00, 6076:00 and 60A9:00, download 6060:00 and 1017:00 (the shipped
-    # files).
-    expect(not failed and len(session.sdo) == 10,
+    # files); the drive motor also 6502:00 and RPDO2's six (CSV), then the spin-up's 6060 = 9,
+    # 6061, 6060 = 10, 6061, and the ramp stop's 6060 = 9, 6061.
+    expect(not failed and len(session.sdo) == 10 + 1 + 6 + 4 + 2,
            f"normal: the start-up's SDO transfers ({len(session.sdo)}) all succeed {failed[:3]}")
     k0 = ctl["startup_cycles"]
     for node, prefix in ((1, "drive"), (2, "generator")):

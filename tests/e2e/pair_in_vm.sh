@@ -4,6 +4,10 @@ set -u
 cfg=config/scenarios/table1.yaml
 # Software emulation answers slowly: let a cycle wait up to 30 ms of its 40 for its feedback.
 slow="--set realtime.feedback_timeout_s=0.03"
+# The scenes that act mid-run at a fixed time (kill, SIGTERM, link down): the shaft powers up at
+# the start speed, so that the spin-up is its hold alone and the run has begun by then. Scene 1
+# starts from rest.
+at_speed="--set bench.start=at_speed"
 o=$WTSIM_OUT
 mkdir -p $o/normal $o/kill_emulator $o/kill_controller $o/link
 
@@ -45,12 +49,12 @@ kill -TERM $emu; wait $emu
 cp /tmp/be.json $o/normal/besteffort.json 2>/dev/null
 
 echo "== scene 2: the emulator is killed mid-run"
-wtsim-emulator --config $cfg --interface vcan0 &
+wtsim-emulator --config $cfg $at_speed --interface vcan0 &
 emu=$!
 candump -L vcan0 > $o/kill_emulator/candump.log &
 dump=$!
 sleep 0.5
-wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \
+wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 30 \
   --summary-json $o/kill_emulator/controller.json &
 ctl=$!
 sleep 5
@@ -59,10 +63,10 @@ wait $ctl; echo $? > $o/kill_emulator/controller.rc
 kill $dump; wait $dump 2>/dev/null
 
 echo "== scene 3: the controller is killed mid-run"
-wtsim-emulator --config $cfg --interface vcan0 --summary-json $o/kill_controller/emulator.json &
+wtsim-emulator --config $cfg $at_speed --interface vcan0 --summary-json $o/kill_controller/emulator.json &
 emu=$!
 sleep 0.5
-wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 &
+wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 30 &
 ctl=$!
 sleep 5
 kill -KILL $ctl
@@ -71,12 +75,12 @@ kill -TERM $emu; wait $emu; echo $? > $o/kill_controller/emulator.rc
 
 echo "== scene 3b: SIGTERM to the controller: zero torque, flush, exit 0"
 mkdir -p $o/term_controller
-wtsim-emulator --config $cfg --interface vcan0 &
+wtsim-emulator --config $cfg $at_speed --interface vcan0 &
 emu=$!
 candump -L vcan0 > $o/term_controller/candump.log &
 dump=$!
 sleep 0.5
-wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 30 \
+wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 30 \
   --summary-json $o/term_controller/controller.json --telemetry $o/term_controller/telemetry.csv &
 ctl=$!
 sleep 4
@@ -84,7 +88,7 @@ kill -TERM $ctl; wait $ctl; echo $? > $o/term_controller/controller.rc
 sleep 0.5
 # The drives were left ready (switched on, not enabled); their consumers saw the controller's
 # heartbeat stop, which faults no drive whose power stage is off: a second start needs no reset.
-wtsim-controller --config $cfg $slow --interface vcan0 --duration-s 2 \
+wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 2 \
   --summary-json $o/term_controller/again.json > /dev/null 2>&1
 echo $? > $o/term_controller/again.rc
 sleep 0.3
@@ -99,11 +103,11 @@ for f in wtsim-emulated wtsim-emulated-generator; do
   sed 's/^consumer_heartbeat_ms: .*/consumer_heartbeat_ms: 1000/' config/drives/$f.yaml > /tmp/$f.yaml
 done
 link="--set can.drive_file=/tmp/wtsim-emulated.yaml --set can.generator_file=/tmp/wtsim-emulated-generator.yaml --set can.drive_consumer_ms=1000"
-wtsim-emulator --config $cfg --set emulator.watchdog_cycles=20 $link --interface vcan0 \
+wtsim-emulator --config $cfg $at_speed --set emulator.watchdog_cycles=20 $link --interface vcan0 \
   --summary-json $o/link/emulator.json &
 emu=$!
 sleep 0.5
-wtsim-controller --config $cfg $slow $link --interface vcan0 --duration-s 30 \
+wtsim-controller --config $cfg $slow $at_speed $link --interface vcan0 --duration-s 30 \
   --summary-json $o/link/controller.json --telemetry $o/link/telemetry.csv &
 ctl=$!
 sleep 4

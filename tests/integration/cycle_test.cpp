@@ -93,7 +93,7 @@ struct Pair {
 };
 
 TEST(ControllerCycle, AllocatesNothing) {
-  Pair p(config::load_scenario(kTable1, {"duration_s=60"}));
+  Pair p(config::load_scenario(kTable1, {"duration_s=60", "bench.start=at_speed"}));
   ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
   control::ControlRecord rec;
   p.cycle_k(0, rec);  // warm
@@ -112,10 +112,11 @@ TEST(ControllerCycle, AllocatesNothingWhileSelfTuning) {
   for (const char* mode : {"tracking", "identified"}) {
     SCOPED_TRACE(mode);
     Pair p(config::load_scenario(
-        kTable1, {"duration_s=60", std::string("compensation.design=") + mode,
-                  "identification.excitation=prbs", "identification.amplitude_nm=2",
-                  "identification.start_s=2", "identification.duration_s=20",
-                  "plant.inertia_kgm2=0.8", "plant.delay.k0=3", "plant.delay.lambda=0.7"}));
+        kTable1,
+        {"duration_s=60", "bench.start=at_speed", std::string("compensation.design=") + mode,
+         "identification.excitation=prbs", "identification.amplitude_nm=2",
+         "identification.start_s=2", "identification.duration_s=20", "plant.inertia_kgm2=0.8",
+         "plant.delay.k0=3", "plant.delay.lambda=0.7"}));
     ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
     control::ControlRecord rec;
     p.cycle_k(0, rec);  // warm
@@ -144,8 +145,9 @@ TEST(ControllerCycle, AllocatesNothingWhileSelfTuning) {
 
 TEST(ControllerCycle, ReproducesTheOfflineBenchExactly) {
   for (const char* strategy : {"suppressor", "corrector"}) {
-    const config::Scenario s = config::load_scenario(
-        kTable1, {"duration_s=60", std::string("compensation.strategy=") + strategy});
+    const config::Scenario s =
+        config::load_scenario(kTable1, {"duration_s=60", "bench.start=at_speed",
+                                        std::string("compensation.strategy=") + strategy});
     const sim::RunResult offline = sim::run_offline(s);
     Pair p(s);
     control::ControlRecord rec;

@@ -106,10 +106,13 @@ TEST_F(IdentifyCli, OutFragmentMatchesTheDesignToThePlant) {
   const std::string text = slurp(frag);
   EXPECT_THAT(text, HasSubstr("# As options: --set bench.delay.k0=3 --set bench.delay.lambda="));
   // The design set to the estimate: the suppressor as good as with the design set to the true
-  // plant (a run of the same wind), and better than the mismatched design.
+  // plant (a run of the same wind), and better than the mismatched design. The designs are
+  // compared on the plant without the injected feedback loss: where its 1 % of drops land costs
+  // more than the design does (acc_dev_rms_rel 0.15 to 0.25 over seeds 1 to 5 with the true
+  // design), and it does not depend on the design.
   auto acc_dev = [](const std::vector<std::string>& design) {
     std::vector<std::string> argv = {WTSIM_BIN, "simulate", kTable1, "--set", "duration_s=60"};
-    argv.insert(argv.end(), kMismatch.begin(), kMismatch.end());
+    argv.insert(argv.end(), kMismatch.begin(), kMismatch.end() - 2);  // not the drops
     for (const std::string& s : design) argv.insert(argv.end(), {"--set", s});
     argv.push_back("--json");
     const auto m = run_process(argv);
@@ -124,7 +127,7 @@ TEST_F(IdentifyCli, OutFragmentMatchesTheDesignToThePlant) {
                "bench.viscous_friction_nms=" + b["viscous_friction_nms"].Scalar()});
   const double truth =
       acc_dev({"bench.delay.k0=3", "bench.delay.lambda=0.7", "bench.inertia_kgm2=0.8"});
-  const double mismatched = mismatched_["acc_dev_rms_rel"].get<double>();
+  const double mismatched = acc_dev({});
   EXPECT_NEAR(identified / truth, 1.0, 0.01) << identified << " against " << truth;
   EXPECT_LT(identified, 0.85 * mismatched) << identified << " against " << mismatched;
 }

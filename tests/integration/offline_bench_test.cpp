@@ -104,13 +104,14 @@ TEST(OfflineBench, ConventionalDivergesAtM25AndStopsEarly) {
 }
 
 TEST(OfflineBench, StartsInSteadyStateAtTheMpptPoint) {
+  // The paper's idealised start (bench.start: at_speed): the shaft at the MPPT speed at t = 0.
   // Ideal bus: exact; CANopen: within its quantisation (0.001 min^-1 = 1.05e-4 rad/s speed, 1 per
   // thousand of 100 N m = 0.1 N m torque) times the loop's gains.
   for (const auto& [bus, speed_tol, torque_tol] :
        {std::tuple{"ideal", 1e-9, 1e-9}, std::tuple{"canopen", 2e-4, 0.1}}) {
     const RunResult r = run_offline(
         config::load_scenario(kTable1, {"wind.type=constant", "wind.mean_mps=8", "duration_s=20",
-                                        std::string("bench.bus=") + bus}));
+                                        "bench.start=at_speed", std::string("bench.bus=") + bus}));
     ASSERT_TRUE(r.metrics.stable());
     for (const auto& rec : r.telemetry.records) {
       ASSERT_NEAR(rec.speed_radps, r.initial_speed_radps, speed_tol) << bus;

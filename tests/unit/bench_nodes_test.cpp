@@ -75,6 +75,8 @@ std::string source(const std::string& rel) {
 
 std::vector<std::string> with_short_run(std::vector<std::string> sets) {
   sets.emplace_back("duration_s=20");
+  sets.emplace_back(
+      "bench.start=at_speed");  // the exactness of the delay: the shaft waits for t = 0
   return sets;
 }
 

@@ -191,7 +191,7 @@ TEST(DriveDraft, ADriveWithNeitherCsvNorPvSaysSoAndPvAloneIsPv) {
       eds_facts(replaced(acme, "DefaultValue=0x00000304", "DefaultValue=0x00000201"), kAcme, 35));
   EXPECT_THAT(none.text, HasSubstr("spin-up: none: 0x6502 (supported modes) = 0x00000201 has "
                                    "neither bit 8 (CSV) nor bit 2 (PV)"));
-  EXPECT_THAT(none.text, HasSubstr("would be refused"));
+  EXPECT_THAT(none.text, HasSubstr("is refused"));
   EXPECT_NO_THROW(load_draft(none.text));
   // 0x6502 = CST + PV: PV.
   const DriveDraft pv = draft_drive_file(

@@ -48,6 +48,15 @@ struct BusConfig {
   std::uint16_t drive_consumer_ms = 300;
   // The emulator hosts the generator node (false: a real generator drive is on the bus).
   bool emulate_generator = true;
+  // The spin-up and the stop of the drive motor (the scenario's startup and shutdown blocks);
+  // its node is the drive motor's, its spin_up and target_radps are the run's owner's to set
+  // (the real-time controller always spins up; the offline bench with bench.start: at_rest).
+  canopen::SpeedPhasesConfig speed = default_speed_phases();
+  static canopen::SpeedPhasesConfig default_speed_phases() {
+    canopen::SpeedPhasesConfig v;
+    v.ramp_stop = true;  // shutdown.mode: ramp
+    return v;
+  }
 };
 void validate(const BusConfig& b);
 

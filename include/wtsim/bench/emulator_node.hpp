@@ -85,7 +85,10 @@ class EmulatorNode {
 
   // The device time of the core's t = 0: SYNCs before it leave the shaft alone (it is sampled,
   // not advanced, and nothing is actuated on it).
-  void set_epoch(std::int64_t epoch_ns) noexcept { epoch_ns_ = epoch_ns; }
+  void set_epoch(std::int64_t epoch_ns) noexcept {
+    epoch_ns_ = epoch_ns;
+    if (runs_) core_.set_schedule_epoch(static_cast<double>(epoch_ns - origin_ns_) * 1e-9);
+  }
   // For a master elsewhere (wtsim-emulator): t = 0 is its first cyclic SYNC, as the offline
   // bench's, found on the bus: the first SYNC that finds every commanded drive in Operation
   // enabled, looked at before the SYNC is handled. (The enabling controlword of the RPDO after
@@ -96,6 +99,20 @@ class EmulatorNode {
     auto_epoch_ = true;
     epoch_ns_ = kNoEpoch;
   }
+  // A shaft that never waits, as a real one: its physics runs from power_on() (the core's t = 0
+  // there), with whatever torque the drives make (none while they are not enabled). The scenario's
+  // times (faults, delay change) still run from the epoch (set_epoch(), or found on the bus:
+  // EmulatorCore::set_schedule_epoch); nothing is scheduled before it is known. Found on the bus,
+  // the epoch of a run whose master spins the shaft up is the first SYNC that finds every
+  // commanded drive in Operation enabled in CST after the drive motor's velocity mode: the rule
+  // above gives a provisional epoch, and a velocity mode within kEpochConfirmNs of it (the
+  // master's spin-up, which begins within a cycle or two of Operation enabled) makes the search
+  // start again. Call before power_on().
+  void run_from_power_on() noexcept {
+    runs_ = true;
+    core_.set_schedule_epoch(kNothingScheduled);
+  }
+  bool runs_from_power_on() const noexcept { return runs_; }
   bool epoch_found() const noexcept { return epoch_ns_ != kNoEpoch; }
   std::int64_t epoch_ns() const noexcept { return epoch_ns_; }
   double time_s(std::int64_t now_ns) const noexcept {
@@ -116,7 +133,17 @@ class EmulatorNode {
   void own_torques(std::int64_t now_ns) noexcept;
   void flush(bool withhold_tpdos) noexcept;
 
+  // The core's time of now: from power-up when the shaft runs from it, else the scenario's.
+  double core_time_s(std::int64_t now_ns) const noexcept {
+    return runs_ ? static_cast<double>(now_ns - origin_ns_) * 1e-9 : time_s(now_ns);
+  }
+  void find_epoch(std::int64_t now_ns) noexcept;
+
   static constexpr std::int64_t kNoEpoch = INT64_MAX;
+  static constexpr double kNothingScheduled = 1e12;  // s: the schedule's epoch while unknown
+  static constexpr std::int64_t kEpochConfirmNs = 1'000'000'000;
+  bool runs_ = false;
+  std::int64_t origin_ns_ = 0;  // power-up
   emulator::EmulatorCore& core_;
   can::Transport& bus_;
   std::int64_t epoch_ns_;

@@ -108,6 +108,12 @@ class EmulatorCore {
   // One machine's torque replaced at t, at once, its scheduled torques dropped: what a drive does
   // on its own (its stop ramp, its power stage off), and a measured generator's own controller.
   void set_now(unsigned machine, double torque_nm, double t) noexcept;
+  // Real-time safe. The scenario's t = 0 on this core's time axis: the injected faults and the
+  // delay change are scheduled from it (default 0: the same axis). A shaft that runs from
+  // power-up (bench::EmulatorNode::run_from_power_on) has its t = 0 at power-up and the
+  // scenario's when the master's run begins.
+  void set_schedule_epoch(double t_s) noexcept { schedule_epoch_s_ = t_s; }
+  double schedule_epoch() const noexcept { return schedule_epoch_s_; }
   void advance_to(double t) noexcept;
 
   double time() const noexcept { return plant_.time(); }
@@ -125,6 +131,7 @@ class EmulatorCore {
 
  private:
   bool in_burst(double t) const noexcept;
+  double schedule_epoch_s_ = 0.0;
   void apply(double t) noexcept;  // the net torque drive_ - generator_, at t
   struct Pending {
     double time;

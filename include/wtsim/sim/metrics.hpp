@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "wtsim/canopen/master.hpp"
 #include "wtsim/control/protection.hpp"
 
 namespace wtsim::sim {
@@ -146,3 +147,11 @@ struct MetricInputs {
 Metrics compute_metrics(const MetricInputs& in, Metrics base = {});
 
 }  // namespace wtsim::sim
+
+namespace wtsim::canopen {
+// The speed phases' figures, as the summaries give them: {"mode": "CSV" | "PV" | "none",
+// "spun_up", "from_speed_radps", "spin_up_s", "speed_at_t0_radps", "holding_torque_nm",
+// "preset_torque_nm", "torque_step_nm" (preset - holding), "ramped_to_rest", "disabled",
+// "disable_speed_radps"}.
+void to_json(nlohmann::json& j, const SpeedReport& r);
+}  // namespace wtsim::canopen

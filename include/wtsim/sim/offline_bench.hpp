@@ -56,6 +56,13 @@ struct BenchConfig {
   // false: the ideal bus, the core's messages as they are (the algorithm alone).
   bool canopen_bus = true;
   bench::BusConfig can;
+  // How a CANopen run begins (bench.start): at_rest, as a bench does (the shaft at
+  // power_up_speed_radps, the master's spin-up to the start speed, the run from its switch to
+  // CST), or at_speed, the paper's idealised start (the shaft waits at the start speed until
+  // t = 0; the paper's figures and the exactness tests). The ideal bus always starts at speed.
+  enum class Start : std::uint8_t { kAtRest, kAtSpeed };
+  Start start = Start::kAtRest;
+  double power_up_speed_radps = 0.0;  // emulator.initial_speed_radps: the shaft at power-up
 };
 
 // The operating point a run starts from: its speed, the unbalanced torque there, and the net
@@ -68,6 +75,16 @@ struct OperatingPoint {
   double generator_nm = 0.0;  // the generator law's torque there (0 for torque_sine)
 };
 OperatingPoint initial_operating_point(const BenchConfig& b);
+// b's run begins from rest (a CANopen bench with bench.start: at_rest).
+bool starts_at_rest(const BenchConfig& b);
+// The operating point the references of b's run start from: initial_operating_point(b), or, from
+// rest, the same at the run's first measured speed (where the spin-up left the shaft). One rule
+// for the offline bench, a recorded run and the live page.
+OperatingPoint reference_start(const BenchConfig& b, double first_speed_radps);
+// The bus of b's run (b.can), with the drive motor's spin-up to op's speed when spin_up: the
+// offline bench's from rest (starts_at_rest), the real-time controller's always (its shaft is
+// wherever the drive has it).
+bench::BusConfig bus_config(const BenchConfig& b, const OperatingPoint& op, bool spin_up);
 // The emulator's configuration for b, starting at op: shaft speed and held net torque.
 emulator::EmulatorConfig emulator_config(const BenchConfig& b, const OperatingPoint& op);
 
@@ -86,6 +103,8 @@ struct RunResult {
   // What the run's owner should say (once): the emulated drives' writes taken without effect
   // (bench::emulation_notes).
   std::vector<std::string> warnings;
+  // From rest: the spin-up's figures (canopen::Master::speed_report at t = 0).
+  std::optional<canopen::SpeedReport> spin_up;
 };
 
 // Throws std::runtime_error on a scenario that cannot be built (e.g. a wind file too short).

@@ -139,7 +139,11 @@ class LiveFeed {
   nlohmann::json scenario_;
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
-  sim::References refs_;
+  // The references, from the first sample's speed on a run from rest (sim::reference_start).
+  sim::BenchConfig config_;
+  const model::Turbine* turbine_;
+  const model::Wind* wind_;
+  std::optional<sim::References> refs_;
   sim::Telemetry scratch_;  // References::add's one-cycle output
   std::vector<Point> ring_;
   std::uint64_t seq_ = 0;  // points pushed; point seq n is at ring_[(n - 1) % size]

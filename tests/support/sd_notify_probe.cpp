@@ -13,11 +13,17 @@
 #include <string>
 #include <thread>
 
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
 #include "rt_support.hpp"
 #include "sd_supervisor.hpp"
 
 int main() {
   using namespace std::chrono_literals;
+  // stdout carries the replies alone: the supervisor's log lines (from the writer thread) go to
+  // stderr, so that they cannot land inside a "ticks N" line.
+  spdlog::set_default_logger(spdlog::stderr_logger_mt("probe"));
   std::atomic<std::uint64_t> cycles{0};
   std::atomic<std::uint64_t> ticks{0};
   std::atomic<bool> stalled{false};

@@ -652,9 +652,7 @@ void Master::start(std::int64_t now_ns) noexcept {
 
 // ---- start-up: SDO ----
 
-void Master::start_op(std::int64_t now_ns) noexcept {
-  Node& n = nodes_[config_node_];
-  const SdoOp& o = n.ops[n.op];
+bool Master::start_transfer(Node& n, const SdoOp& o, std::int64_t now_ns) noexcept {
   can::Frame req;
   bool ok = false;
   if (o.upload) {
@@ -666,6 +664,12 @@ void Master::start_op(std::int64_t now_ns) noexcept {
                               req);
   }
   if (ok) push(req);
+  return ok;
+}
+
+void Master::start_op(std::int64_t now_ns) noexcept {
+  Node& n = nodes_[config_node_];
+  start_transfer(n, n.ops[n.op], now_ns);
 }
 
 namespace {
@@ -1315,20 +1319,7 @@ void Master::seq_add(bool upload, std::uint16_t index, std::uint8_t sub, std::ui
 }
 
 void Master::seq_start(std::int64_t now_ns) noexcept {
-  Node& n = nodes_[config_.speed.node];
-  const SdoOp& o = seq_[seq_pos_];
-  can::Frame req;
-  bool ok = false;
-  if (o.upload) {
-    ok = n.sdo.start_upload(o.index, o.subindex, now_ns, req);
-  } else {
-    std::uint8_t b[4];
-    store_le_value(o.value, b);
-    ok = n.sdo.start_download(o.index, o.subindex, std::span<const std::uint8_t>(b, o.size), now_ns,
-                              req);
-  }
-  seq_active_ = ok;
-  if (ok) push(req);
+  seq_active_ = start_transfer(nodes_[config_.speed.node], seq_[seq_pos_], now_ns);
 }
 
 void Master::on_seq_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept {

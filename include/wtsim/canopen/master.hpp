@@ -556,6 +556,8 @@ class Master {
   void check_timeouts(std::int64_t now_ns) noexcept;
   void consume_heartbeat_events(std::int64_t now_ns) noexcept;
   bool cycling() const noexcept;
+  // Starts o's SDO transfer on n's client and queues its request (false: the client refused).
+  bool start_transfer(Node& n, const SdoOp& o, std::int64_t now_ns) noexcept;
   void start_op(std::int64_t now_ns) noexcept;
   void op_done(std::int64_t now_ns) noexcept;
   void on_heartbeat(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept;

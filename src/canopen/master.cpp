@@ -583,6 +583,15 @@ MasterError Master::node_error(const Node& n, MasterErrorKind k, StartupStep s) 
   return e;
 }
 
+MasterError Master::sdo_error(const Node& n, const SdoOp& o, MasterErrorKind k) const noexcept {
+  MasterError e = node_error(n, k, o.step);
+  e.index = o.index;
+  e.subindex = o.subindex;
+  e.upload = o.upload;
+  if (!o.upload) e.expected = o.value;  // the value written
+  return e;
+}
+
 void Master::fail(MasterError e) noexcept {
   if (phase_ == MasterPhase::kFailed) return;
   if (!error_) error_ = e;  // the first error is the one kept (a stop after a failure may fail)
@@ -761,14 +770,9 @@ void Master::on_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept 
       op_done(now_ns);
       break;
     case SdoClient::State::kAborted: {
-      const SdoOp& o = n.ops[n.op];
-      MasterError e = node_error(n, MasterErrorKind::kSdoAbort, o.step);
-      e.index = o.index;
-      e.subindex = o.subindex;
-      e.upload = o.upload;
+      MasterError e = sdo_error(n, n.ops[n.op], MasterErrorKind::kSdoAbort);
       e.abort_code = n.sdo.abort_code();
       e.aborted_by_master = send;
-      if (!o.upload) e.expected = o.value;
       fail(e);
       break;
     }
@@ -960,14 +964,9 @@ void Master::check_timeouts(std::int64_t now_ns) noexcept {
     can::Frame abort;
     if (n.sdo.poll(now_ns, abort)) {
       push(abort);
-      const SdoOp& o = seq_[seq_pos_];
-      MasterError e = node_error(n, MasterErrorKind::kSdoTimeout, o.step);
-      e.index = o.index;
-      e.subindex = o.subindex;
-      e.upload = o.upload;
+      MasterError e = sdo_error(n, seq_[seq_pos_], MasterErrorKind::kSdoTimeout);
       e.abort_code = n.sdo.abort_code();
       e.aborted_by_master = true;
-      if (!o.upload) e.expected = o.value;
       e.timeout_ns = n.plan.timeouts.sdo_ns;
       seq_active_ = false;
       fail(e);
@@ -990,14 +989,9 @@ void Master::check_timeouts(std::int64_t now_ns) noexcept {
       can::Frame abort;
       if (n.sdo.poll(now_ns, abort)) {
         push(abort);
-        const SdoOp& o = n.ops[n.op];
-        MasterError e = node_error(n, MasterErrorKind::kSdoTimeout, o.step);
-        e.index = o.index;
-        e.subindex = o.subindex;
-        e.upload = o.upload;
+        MasterError e = sdo_error(n, n.ops[n.op], MasterErrorKind::kSdoTimeout);
         e.abort_code = n.sdo.abort_code();
         e.aborted_by_master = true;
-        if (!o.upload) e.expected = o.value;
         e.timeout_ns = n.plan.timeouts.sdo_ns;
         fail(e);
       }
@@ -1328,14 +1322,7 @@ void Master::on_seq_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexc
   const bool send = n.sdo.on_frame(f, now_ns, next);
   if (send) push(next);
   const SdoOp& o = seq_[seq_pos_];
-  auto error = [&](MasterErrorKind k) {
-    MasterError e = node_error(n, k, o.step);
-    e.index = o.index;
-    e.subindex = o.subindex;
-    e.upload = o.upload;
-    if (!o.upload) e.expected = o.value;
-    return e;
-  };
+  auto error = [&](MasterErrorKind k) { return sdo_error(n, o, k); };
   switch (n.sdo.state()) {
     case SdoClient::State::kDone: {
       if (o.upload) {

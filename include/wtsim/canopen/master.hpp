@@ -568,6 +568,8 @@ class Master {
   std::uint16_t run_step(Node& n) noexcept;
   std::uint16_t stop_step(Node& n) noexcept;
   MasterError node_error(const Node& n, MasterErrorKind k, StartupStep s) const noexcept;
+  // node_error for op o's transfer: its step, object, direction and (a download) its value.
+  MasterError sdo_error(const Node& n, const SdoOp& o, MasterErrorKind k) const noexcept;
   std::int8_t speed_mode() const noexcept;
   void seq_clear() noexcept;
   void seq_add(bool upload, std::uint16_t index, std::uint8_t sub, std::uint8_t size,

@@ -144,11 +144,25 @@ void EmulatorNode::handle(const can::Frame& f, std::int64_t now_ns) noexcept {
 
 void EmulatorNode::find_epoch(std::int64_t now_ns) noexcept {
   const bool velocity = machines_[0].device->speed_mode();
+  if (velocity) spun_up_ = true;
   if (runs_ && epoch_found() && velocity && now_ns - epoch_ns_ < kEpochConfirmNs) {
     // The master spins the shaft up: its t = 0 is after the switch back to CST.
     epoch_ns_ = kNoEpoch;
     core_.set_schedule_epoch(kNothingScheduled);
   }
+  // After the spin-up, the master's answer to 0x6061 = 10: it has the answer in the cycle of the
+  // first SYNC after it (before that SYNC's TPDOs on the bus, or at the start of that cycle), and
+  // its t = 0 is the SYNC after that one.
+  const std::uint32_t confirmations = machines_[0].device->counters().cst_confirmations;
+  const bool answered = confirmations != confirmations_seen_;
+  confirmations_seen_ = confirmations;
+  if (confirm_at_next_sync_) {
+    confirm_at_next_sync_ = false;
+    epoch_confirmed_ = true;
+    set_epoch(now_ns);
+    return;
+  }
+  if (runs_ && spun_up_ && !velocity && !epoch_confirmed_ && answered) confirm_at_next_sync_ = true;
   if (epoch_found() || (runs_ && velocity)) return;
   for (std::size_t i = 0; i < count_; ++i) {
     const Machine& m = machines_[i];

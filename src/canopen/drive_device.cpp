@@ -649,7 +649,16 @@ void DriveDevice::on_frame(const can::Frame& f, std::int64_t now_ns) noexcept {
   } else if (f.id == sdo_.request_id()) {
     can::Frame response;
     if (nmt_.allows(NmtService::kSdo)) {
-      if (foreign_request(f, response) || sdo_.on_frame(f, now_ns, response)) push(response);
+      if (foreign_request(f, response) || sdo_.on_frame(f, now_ns, response)) {
+        // An expedited upload of 0x6061:00 (CiA 301: ccs 2, 0x40) answered with one byte
+        // (0x4F) holding 10.
+        if (f.len == 8 && f.data[0] == 0x40u && f.data[1] == (obj::kModesDisplay & 0xFFu) &&
+            f.data[2] == (obj::kModesDisplay >> 8) && f.data[3] == 0 && response.data[0] == 0x4Fu &&
+            response.data[4] == kModeCst) {
+          ++counters_.cst_confirmations;
+        }
+        push(response);
+      }
     } else {
       ++counters_.frames_ignored;
     }

@@ -53,14 +53,15 @@ std::optional<ShaftSample> EmulatorCore::on_sync(double t) noexcept {
   last_sync_t_ = t;
   if (syncs_seen_ < 2) ++syncs_seen_;
   ++stats_.syncs;
-  const double ts = t - schedule_epoch_s_;  // the scenario's time
+  const double ts = scenario_time(t);
   if (in_burst(ts) || (c_.faults.drop_feedback_fraction > 0.0 &&
                        uniform01(rng_) < c_.faults.drop_feedback_fraction)) {
     ++stats_.feedback_dropped;
     return std::nullopt;
   }
   double w = plant_.speed();
-  if (c_.faults.freeze_speed_at_s >= 0.0 && ts >= c_.faults.freeze_speed_at_s) {
+  if (c_.faults.freeze_speed_at_s >= 0.0 &&
+      ts >= c_.faults.freeze_speed_at_s - model::DelaySchedule::kTolerance_s) {
     if (!frozen_) {
       frozen_ = true;
       frozen_speed_ = w;
@@ -83,7 +84,7 @@ void EmulatorCore::on_actuated(double drive_nm, double generator_nm, unsigned ma
   // there is none).
   const bool at_sync = syncs_seen_ > 0 && last_sync_t_ == t;
   const double cycle_sync = at_sync && syncs_seen_ > 1 ? previous_sync_t_ : t - c_.period_s;
-  double at = cycle_sync + delay_.for_cycle(cycle_sync - schedule_epoch_s_) + jitter;
+  double at = cycle_sync + delay_.for_cycle(scenario_time(cycle_sync)) + jitter;
   if (at < t) {
     ++stats_.commands_late;
     at = t;
@@ -103,7 +104,7 @@ void EmulatorCore::on_actuated(double drive_nm, double generator_nm, unsigned ma
     ++stats_.commands_dropped;
     return;
   }
-  (delay_.changed(cycle_sync - schedule_epoch_s_) ? applied_delay_after_ : applied_delay_)
+  (delay_.changed(scenario_time(cycle_sync)) ? applied_delay_after_ : applied_delay_)
       .record(at - cycle_sync);
   std::size_t i = count_;
   while (i > 0 && pending_[i - 1].time > at) {  // equal times keep their order
@@ -133,6 +134,10 @@ void EmulatorCore::set_now(unsigned machine, double torque_nm, double t) noexcep
 
 void EmulatorCore::apply(double t) noexcept {
   plant_.schedule(t, drive_ - generator_);
+}
+
+double EmulatorCore::scenario_time(double t) const noexcept {
+  return std::round((t - schedule_epoch_s_) / c_.period_s) * c_.period_s;
 }
 
 bool EmulatorCore::in_burst(double t) const noexcept {

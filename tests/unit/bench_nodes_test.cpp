@@ -75,8 +75,11 @@ std::string source(const std::string& rel) {
 
 std::vector<std::string> with_short_run(std::vector<std::string> sets) {
   sets.emplace_back("duration_s=20");
-  sets.emplace_back(
-      "bench.start=at_speed");  // the exactness of the delay: the shaft waits for t = 0
+  const bool chosen = std::any_of(sets.begin(), sets.end(), [](const std::string& x) {
+    return x.rfind("bench.start=", 0) == 0;
+  });
+  // Unless chosen: at speed, for the exactness of the delay (the shaft waits for t = 0).
+  if (!chosen) sets.emplace_back("bench.start=at_speed");
   return sets;
 }
 
@@ -92,7 +95,7 @@ struct Rig {
         period_ns(std::llround(s.controller.design.period_s * 1e9)),
         ctl(frames.controller(), now),
         drv(frames.drive(), now),
-        master(bench::master_config(s.can)),
+        master(bench::master_config(sim::bus_config(s, op, sim::starts_at_rest(s)))),
         node(core, master, ctl, s.can.generator_mode),
         drive(bench::emulated_device_config(s.can.drive, s.can.master_node, s.can.drive_consumer_ms,
                                             s.emulator.torque_limit_nm)) {
@@ -107,6 +110,7 @@ struct Rig {
     if (mode == bench::GeneratorMode::kMeasured) law = {&generator_law, &turbine};
     emulator.emplace(emu, drive, generator ? &*generator : nullptr, drv,
                      std::numeric_limits<std::int64_t>::max(), law);
+    if (sim::starts_at_rest(s)) emulator->run_from_power_on();  // as wtsim-emulator's shaft
   }
 
   // CanopenBus::start_up: power on, the master's start-up in 1 ms steps, then cycles until ready.
@@ -227,6 +231,23 @@ TEST(BenchNodes, EpochFoundOnTheBusIsTheMastersFirstCycle) {
   EXPECT_EQ(r.emulator->epoch_ns(), r.epoch);
   r.cycle(1, rec);
   EXPECT_EQ(r.emulator->epoch_ns(), r.epoch) << "found once";
+}
+
+// From rest, the master's t = 0 is its answer to 0x6061 = 10 after the spin-up (its first cycle
+// the SYNC after it); the drive is in CST a SYNC before that. Found on the bus, the emulator's
+// epoch is still the master's first cycle, so that its fault schedule is the offline bench's.
+TEST(BenchNodes, EpochFoundOnTheBusFromRestIsTheMastersFirstCycle) {
+  Rig r({"bench.start=at_rest"});
+  r.emulator->epoch_at_first_cycle();
+  r.start_up(false);
+  ASSERT_EQ(r.master.speed_report().mode, canopen::kModeCsv) << "the spin-up ran";
+  EXPECT_GE(r.drive.counters().cst_confirmations, 1u) << "the master confirmed CST on 0x6061";
+  control::ControlRecord rec;
+  r.cycle(0, rec);
+  ASSERT_TRUE(r.emulator->epoch_found());
+  EXPECT_EQ(r.emulator->epoch_ns(), r.epoch);
+  for (int k = 1; k < 40; ++k) r.cycle(k, rec);
+  EXPECT_EQ(r.emulator->epoch_ns(), r.epoch) << "moved once";
 }
 
 // ---- (a) the delay ----

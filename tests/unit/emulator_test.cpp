@@ -340,6 +340,27 @@ TEST(EmulatorCore, FrozenSensorHoldsItsReadingWhileTheShaftMoves) {
   EXPECT_NEAR(e.speed(), 10.0 * 99 * kT, 1e-10);  // the shaft went on
 }
 
+// The scenario's time of a SYNC is the master's: whole periods from the epoch. A SYNC handled
+// late (the epoch's by 5 ms, SYNC 50's by 1 ms, the others by up to 15 ms: all under T/2) is
+// still the cycle it is: a freeze at 2 s is first seen at SYNC 50, not at 51.
+TEST(EmulatorCore, ScheduleCountsWholePeriodsFromTheEpochWhateverTheSyncsLatency) {
+  EmulatorConfig c = config();
+  c.faults.freeze_speed_at_s = 2.0;
+  c.initial_torque_nm = 7.2;  // 10 rad/s^2: every reading differs
+  EmulatorCore e(c);
+  e.set_schedule_epoch(1.0 + 0.005);  // SYNC 0 of the run, on the core's axis, 5 ms late
+  std::vector<double> w;
+  for (int k = 0; k <= 52; ++k) {
+    const double late = k == 0 ? 0.005 : k == 50 ? 0.001 : 0.001 * (k % 16);
+    const auto s = e.on_sync(1.0 + k * kT + late);
+    ASSERT_TRUE(s);
+    w.push_back(s->speed_radps);
+  }
+  EXPECT_GT(w[50], w[49]) << "SYNC 50 reads the shaft";
+  EXPECT_EQ(w[51], w[50]) << "and the reading is frozen from SYNC 50 on";
+  EXPECT_EQ(w[52], w[50]);
+}
+
 // A delay change: the torque of a cycle whose SYNC is before at_s acts d_old after it, that of
 // a cycle at or after at_s d_new after it; the newest cycle's torque due is the one in effect.
 // Independently of the core: the torque in effect at t is u_k of the largest k actuated with

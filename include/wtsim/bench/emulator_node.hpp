@@ -107,7 +107,10 @@ class EmulatorNode {
   // commanded drive in Operation enabled in CST after the drive motor's velocity mode: the rule
   // above gives a provisional epoch, and a velocity mode within kEpochConfirmNs of it (the
   // master's spin-up, which begins within a cycle or two of Operation enabled) makes the search
-  // start again. Call before power_on().
+  // start again. The drive is in CST a SYNC or more before its master knows it: a master that
+  // confirms the switch on 0x6061 by SDO (canopen::Master, whose first cycle is the SYNC after the
+  // cycle in which it has the answer) moves the epoch, once, to the second SYNC after the drive
+  // motor answered 10. Call before power_on().
   void run_from_power_on() noexcept {
     runs_ = true;
     core_.set_schedule_epoch(kNothingScheduled);
@@ -148,6 +151,10 @@ class EmulatorNode {
   can::Transport& bus_;
   std::int64_t epoch_ns_;
   bool auto_epoch_ = false;
+  bool spun_up_ = false;                  // the drive motor has been in a velocity mode
+  bool confirm_at_next_sync_ = false;     // the master has its answer to 0x6061 = 10
+  bool epoch_confirmed_ = false;          // the epoch moved to the master's confirmation
+  std::uint32_t confirmations_seen_ = 0;  // the drive motor's, at the last SYNC
   GeneratorLaw law_;
   std::array<Machine, 2> machines_{};
   std::size_t count_ = 0;

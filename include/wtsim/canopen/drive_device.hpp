@@ -250,6 +250,8 @@ struct DriveDeviceCounters {
   std::uint32_t torque_saturations = 0;    // set_actual: 0x6077 clamped to i16 (or NaN → 0)
   std::uint32_t heartbeat_losses = 0;      // consumer: monitored heartbeats lost
   std::uint32_t rpdo_refused_local = 0;    // RPDO frames refused: local control in force
+  // SDO uploads of 0x6061:00 answered with 10 (CST): a master confirming the torque mode.
+  std::uint32_t cst_confirmations = 0;
 };
 
 // An SDO download the device took for an object its dictionary does not have.

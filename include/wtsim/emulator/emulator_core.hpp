@@ -111,7 +111,10 @@ class EmulatorCore {
   // Real-time safe. The scenario's t = 0 on this core's time axis: the injected faults and the
   // delay change are scheduled from it (default 0: the same axis). A shaft that runs from
   // power-up (bench::EmulatorNode::run_from_power_on) has its t = 0 at power-up and the
-  // scenario's when the master's run begins.
+  // scenario's when the master's run begins. The scenario's time of a SYNC is a whole number of
+  // periods from that epoch, as the master counts its cycles: the master sends its SYNCs on its
+  // deadline grid, and the time a SYNC takes to be handled here (under a period's half) is not
+  // the scenario's time.
   void set_schedule_epoch(double t_s) noexcept { schedule_epoch_s_ = t_s; }
   double schedule_epoch() const noexcept { return schedule_epoch_s_; }
   void advance_to(double t) noexcept;
@@ -131,6 +134,7 @@ class EmulatorCore {
 
  private:
   bool in_burst(double t) const noexcept;
+  double scenario_time(double t) const noexcept;  // of a SYNC at t (see set_schedule_epoch)
   double schedule_epoch_s_ = 0.0;
   void apply(double t) noexcept;  // the net torque drive_ - generator_, at t
   struct Pending {

@@ -700,36 +700,47 @@ bool upload_value(const SdoClient& sdo, std::uint8_t size, std::uint32_t& v) noe
 }
 }  // namespace
 
-void Master::op_done(std::int64_t now_ns) noexcept {
-  Node& n = nodes_[config_node_];
-  const SdoOp& o = n.ops[n.op];
-  if (o.upload) {
-    std::uint32_t v = 0;
-    if (!upload_value(n.sdo, o.size, v)) {
-      MasterError e = node_error(n, MasterErrorKind::kSdoLength, o.step);
-      e.index = o.index;
-      e.subindex = o.subindex;
-      e.upload = true;
-      e.expected = o.size;
-      e.found = static_cast<std::uint32_t>(n.sdo.data().size());
-      fail(e);
-      return;
+bool Master::take_answer(Node& n, const SdoOp& o, const can::Frame& f, std::int64_t now_ns,
+                         std::uint32_t& value) noexcept {
+  can::Frame next;
+  const bool send = n.sdo.on_frame(f, now_ns, next);
+  if (send) push(next);
+  switch (n.sdo.state()) {
+    case SdoClient::State::kDone: {
+      if (!o.upload) return true;
+      if (!upload_value(n.sdo, o.size, value)) {
+        MasterError e = sdo_error(n, o, MasterErrorKind::kSdoLength);
+        e.expected = o.size;
+        e.found = static_cast<std::uint32_t>(n.sdo.data().size());
+        fail(e);
+        return false;
+      }
+      const bool ok = o.check == SdoOp::Check::kLow16   ? (value & 0xFFFFu) == o.value
+                      : o.check == SdoOp::Check::kEqual ? value == o.value
+                                                        : true;
+      if (!ok) {
+        MasterError e = sdo_error(n, o, MasterErrorKind::kWrongValue);
+        e.expected = o.value;
+        e.found = value;
+        fail(e);
+      }
+      return ok;
     }
-    if (o.keep_modes) supported_modes_ = v;
-    const bool ok = o.check == SdoOp::Check::kLow16   ? (v & 0xFFFFu) == o.value
-                    : o.check == SdoOp::Check::kEqual ? v == o.value
-                                                      : true;
-    if (!ok) {
-      MasterError e = node_error(n, MasterErrorKind::kWrongValue, o.step);
-      e.index = o.index;
-      e.subindex = o.subindex;
-      e.upload = true;
-      e.expected = o.value;
-      e.found = v;
+    case SdoClient::State::kAborted: {
+      MasterError e = sdo_error(n, o, MasterErrorKind::kSdoAbort);
+      e.abort_code = n.sdo.abort_code();
+      e.aborted_by_master = send;
       fail(e);
-      return;
+      return false;
     }
+    default:
+      return false;
   }
+}
+
+void Master::op_done(std::uint32_t value, std::int64_t now_ns) noexcept {
+  Node& n = nodes_[config_node_];
+  if (n.ops[n.op].keep_modes) supported_modes_ = value;
   const bool csv = (supported_modes_ & supported_mode_bit(kModeCsv)) != 0;
   while (++n.op < n.ops.size() && n.ops[n.op].csv_only && !csv) {
   }
@@ -762,23 +773,8 @@ void Master::on_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept 
     return;
   }
   if (phase_ != MasterPhase::kConfiguring || &n != &nodes_[config_node_]) return;
-  can::Frame next;
-  const bool send = n.sdo.on_frame(f, now_ns, next);
-  if (send) push(next);
-  switch (n.sdo.state()) {
-    case SdoClient::State::kDone:
-      op_done(now_ns);
-      break;
-    case SdoClient::State::kAborted: {
-      MasterError e = sdo_error(n, n.ops[n.op], MasterErrorKind::kSdoAbort);
-      e.abort_code = n.sdo.abort_code();
-      e.aborted_by_master = send;
-      fail(e);
-      break;
-    }
-    default:
-      break;
-  }
+  std::uint32_t v = 0;
+  if (take_answer(n, n.ops[n.op], f, now_ns, v)) op_done(v, now_ns);
 }
 
 // ---- supervision ----
@@ -1318,50 +1314,15 @@ void Master::seq_start(std::int64_t now_ns) noexcept {
 
 void Master::on_seq_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept {
   if (!seq_active_ || &n != &nodes_[config_.speed.node]) return;
-  can::Frame next;
-  const bool send = n.sdo.on_frame(f, now_ns, next);
-  if (send) push(next);
-  const SdoOp& o = seq_[seq_pos_];
-  auto error = [&](MasterErrorKind k) { return sdo_error(n, o, k); };
-  switch (n.sdo.state()) {
-    case SdoClient::State::kDone: {
-      if (o.upload) {
-        std::uint32_t v = 0;
-        if (!upload_value(n.sdo, o.size, v)) {
-          MasterError e = error(MasterErrorKind::kSdoLength);
-          e.expected = o.size;
-          e.found = static_cast<std::uint32_t>(n.sdo.data().size());
-          seq_active_ = false;
-          fail(e);
-          return;
-        }
-        if (o.check == SdoOp::Check::kEqual && v != o.value) {
-          MasterError e = error(MasterErrorKind::kWrongValue);
-          e.expected = o.value;
-          e.found = v;
-          seq_active_ = false;
-          fail(e);
-          return;
-        }
-      }
-      if (++seq_pos_ < seq_count_) {
-        seq_start(now_ns);
-      } else {
-        seq_active_ = false;
-        seq_done(now_ns);
-      }
-      break;
-    }
-    case SdoClient::State::kAborted: {
-      MasterError e = error(MasterErrorKind::kSdoAbort);
-      e.abort_code = n.sdo.abort_code();
-      e.aborted_by_master = send;
-      seq_active_ = false;
-      fail(e);
-      break;
-    }
-    default:
-      break;
+  std::uint32_t v = 0;
+  const bool done = take_answer(n, seq_[seq_pos_], f, now_ns, v);
+  if (phase_ == MasterPhase::kFailed) seq_active_ = false;
+  if (!done) return;
+  if (++seq_pos_ < seq_count_) {
+    seq_start(now_ns);
+  } else {
+    seq_active_ = false;
+    seq_done(now_ns);
   }
 }
 
@@ -1438,7 +1399,7 @@ bool Master::begin_ramp_stop(std::int64_t now_ns) noexcept {
   speed_since_ns_ = now_ns;
   speed_limit_ns_ =
       static_cast<std::int64_t>(std::llround(1.5 * std::abs(w) / c.decel_radps2 * 1e9)) +
-      c.margin_ns;
+      c.hold_ns + c.margin_ns;
   seq_clear();
   const DriveUnits& u = n.plan.units;
   if (mode == kModePv) {
@@ -1494,8 +1455,8 @@ void Master::speed_cycle(Node& n, std::int16_t target, std::int64_t now_ns, std:
     // The preset rides in RPDO1 through the hold (the drive ignores it in a velocity mode), so
     // that every torque in flight at the switch is the preset.
     if (spin && hold_since_ns_ >= 0) preset();
-    if (!spin && hold_since_ns_ >= 0) {
-      // At rest: the walk down from here.
+    if (!spin && hold_since_ns_ >= 0 && now_ns - hold_since_ns_ >= c.hold_ns) {
+      // At rest for the hold (the speed loop's overshoot past 0 settled): the walk down.
       speed_step_ = SpeedStep::kDone;
       speed_report_.ramp_stopped = true;
       n.state_since_ns = now_ns;  // the walk down's states are timed from here

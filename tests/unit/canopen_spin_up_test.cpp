@@ -159,11 +159,21 @@ struct SpinRig {
     return stepped;
   }
   // The stop: begin_stop, then cycles until stopped or failed (at most `cycles`).
-  int stop(int cycles = 2000) {
+  struct Sample {
+    std::int64_t t;
+    double speed_radps;
+    bool enabled;  // the drive motor in Operation enabled
+  };
+  // The stop; trace (when given) gets the shaft at each cycle's start.
+  int stop(int cycles = 2000, std::vector<Sample>* trace = nullptr) {
     node.begin_stop(now);
     int n = 0;
     while (!master.stopped() && !master.failed() && n < cycles) {
       between_cycles();
+      if (trace) {
+        trace->push_back(
+            {now, emu.speed(), drive.drive_state() == canopen::DriveState::kOperationEnabled});
+      }
       auto clock = [this] { return now; };
       node.begin_cycle(now);
       emulator.pump(now, clock);
@@ -437,8 +447,23 @@ TEST(MasterSpinUp, TheRampStopBringsTheShaftBelowTheToleranceThenDisablesTheDriv
   }
   const double w = r.emu.speed();
   const std::size_t before = r.sent_on(0x300u + r.drive_id()).size();
-  const int n = r.stop();
+  std::vector<SpinRig::Sample> trace;
+  const int n = r.stop(2000, &trace);
   ASSERT_TRUE(r.master.stopped()) << canopen::describe(r.master.error());
+  // The drive is disabled only after the shaft has stayed within the tolerance for the hold
+  // (1 s, as before the switch): the speed loop's overshoot past 0 as the ramp ends has settled.
+  const auto off =
+      std::find_if(trace.begin(), trace.end(), [](const auto& x) { return !x.enabled; });
+  ASSERT_NE(off, trace.end());
+  const std::int64_t hold = 1000 * kMs;  // SpinRig::config's hold_ns
+  int held = 0;
+  for (auto it = trace.begin(); it != off; ++it) {
+    if (it->t >= off->t - hold) {
+      EXPECT_LE(std::abs(it->speed_radps), 0.2) << "at " << (off->t - it->t) * 1e-9 << " s before";
+      ++held;
+    }
+  }
+  EXPECT_GE(held, static_cast<int>(hold / 40'000'000) - 1);
   const canopen::SpeedReport& rep = r.master.speed_report();
   EXPECT_TRUE(rep.ramp_stopped);
   EXPECT_TRUE(rep.disabled);

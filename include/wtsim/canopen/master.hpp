@@ -130,11 +130,13 @@
 //   Ramp stop (ramp_stop): begin_stop() with the node in Operation enabled (no fault, heartbeat
 //     not lost), beyond ±tolerance_radps and with a speed mode: torque 0, the node back to its
 //     speed loop (CSV: 6060:00 = 9, 0x60FF from its measured speed ramped to 0 at decel_radps2;
-//     PV: 6083:00 and 6084:00 = decel_radps2, 60FF:00 = 0, 6060:00 = 3), until its speed is
-//     within ±tolerance_radps (CSV: with the ramp at 0); then the walk down below, from the
-//     speed the report gives. A drive that leaves Operation enabled on its own (its quick stop,
-//     a fault, the heartbeat it lost) keeps its own reaction: the walk down goes on from there.
-//     Not at rest within 1.5 |ω| / decel_radps2 + margin_ns: kSpeedTimeout (step kStop).
+//     PV: 6083:00 and 6084:00 = decel_radps2, 60FF:00 = 0, 6060:00 = 3), until its speed has
+//     stayed within ±tolerance_radps (CSV: with the ramp at 0) for hold_ns, as before the switch
+//     (a speed loop overshoots past 0 as the ramp ends: the hold lets it settle); then the walk
+//     down below, from the speed the report gives. A drive that leaves Operation enabled on its
+//     own (its quick stop, a fault, the heartbeat it lost) keeps its own reaction: the walk down
+//     goes on from there. Not at rest within 1.5 |ω| / decel_radps2 + hold_ns + margin_ns:
+//     kSpeedTimeout (step kStop).
 //   speed_report() gives the figures (mode, spin-up time, speed at t = 0, the holding torque
 //   before the switch, the preset, the speed at the disable).
 //
@@ -559,7 +561,12 @@ class Master {
   // Starts o's SDO transfer on n's client and queues its request (false: the client refused).
   bool start_transfer(Node& n, const SdoOp& o, std::int64_t now_ns) noexcept;
   void start_op(std::int64_t now_ns) noexcept;
-  void op_done(std::int64_t now_ns) noexcept;
+  // An answer f to o's transfer on n's client: its next request queued; true once the transfer
+  // is done and (an upload) its value, in value, has o's length and passes o's check. An abort, a
+  // wrong length or value fails the master with o's error; false also while it goes on.
+  bool take_answer(Node& n, const SdoOp& o, const can::Frame& f, std::int64_t now_ns,
+                   std::uint32_t& value) noexcept;
+  void op_done(std::uint32_t value, std::int64_t now_ns) noexcept;
   void on_heartbeat(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept;
   void on_sdo(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept;
   void on_emcy(Node& n, const can::Frame& f, std::int64_t now_ns) noexcept;

@@ -146,10 +146,12 @@ add_test(NAME e2e_identify_vm
 set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
 # A YAML campaign on the real pair (wtsim campaign --realtime --emulator): three runs of 20 s,
 # stopped in the second and resumed without redoing the first, one tripping as expected, the
-# report's real-time table and prediction error (check_campaign.py).
+# report's real-time table and prediction error; then config/campaigns/bench-acceptance.yaml
+# (230 s of runs) from rest, one run after another, against one emulator up throughout
+# (check_campaign.py).
 add_test(NAME e2e_realtime_campaign_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_campaign_vm.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(e2e_realtime_campaign_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+set_tests_properties(e2e_realtime_campaign_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 1500)
 # The live operator page (wtsim-controller --http) on the real pair in the VM, from headless
 # chromium on the host through vm-run --forward: five clients, hostile ones, the trip on the page;
 # the loop's latency with and without the clients reported (run_live_page_vm.py).

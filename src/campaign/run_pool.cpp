@@ -139,7 +139,8 @@ Outcome run_campaign(const Campaign& c, const Options& o, const std::atomic<bool
                      n + 1, todo.size(), r.id.c_str(), wall, r.scenario.duration_s,
                      done_s > 0.0 ? elapsed / done_s * left_s : left_s);
       }
-      if (rec->metrics.outcome != sim::Outcome::kCompleted) {
+      // (After the last run there is nothing left to stop.)
+      if (rec->metrics.outcome != sim::Outcome::kCompleted && n + 1 < todo.size()) {
         const bool expected = r.expect.present && meets(r.expect, rec->metrics, nullptr);
         const bool go_on = ro.emulator ? expected : ro.continue_after_trip;
         if (!go_on) {

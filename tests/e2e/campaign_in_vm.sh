@@ -1,9 +1,11 @@
 # Runs inside vcan-setup/vm-run (busybox sh, vcan0 up, wtsim on PATH, outputs to $WTSIM_OUT).
 # A real-time campaign of three runs with --emulator: stopped (SIGTERM) 8 s into its second run,
 # then started again to resume. The campaign file is written here (the VM has config/ only):
-# software emulation answers slowly, so each cycle waits up to 30 ms for its feedback.
+# software emulation answers slowly, so each cycle waits up to 30 ms for its feedback. Then the
+# shipped config/campaigns/bench-acceptance.yaml as a real drive's bench runs it.
 set -u
 o=$WTSIM_OUT
+slow="--set realtime.feedback_timeout_s=0.03"
 camp=/tmp/realtime-campaign.yaml
 cat > $camp <<YAML
 name: realtime-vm
@@ -46,3 +48,16 @@ echo "== started again: resumes"
 wtsim campaign $camp --realtime --interface vcan0 --emulator --settle-s 1 --no-plots \
   --out $o/c > $o/second.log 2>&1
 echo $? > $o/second.rc
+echo "== config/campaigns/bench-acceptance.yaml from rest, one run after another"
+# Against ONE wtsim-emulator up for the whole campaign, as a real drive is (no --emulator): each
+# run starts where the last one left the shaft.
+wtsim-emulator --config config/scenarios/table1.yaml $slow --interface vcan0 \
+  --summary-json $o/acc-emulator.json > $o/acc-emulator.log 2>&1 &
+epid=$!
+sleep 1
+wtsim campaign config/campaigns/bench-acceptance.yaml --realtime --interface vcan0 $slow \
+  --settle-s 1 --no-plots --out $o/acc > $o/acc.log 2>&1
+echo $? > $o/acc.rc
+kill -TERM $epid
+wait $epid
+echo $? > $o/acc-emulator.rc

@@ -6,7 +6,11 @@
   - started again: exit 0, the finished run skipped (said, and its result.json unchanged),
     all three complete;
   - the report has the real-time table (wake-up latency, SYNC-to-command, prediction error) for
-    each run, the same columns in summary.csv, and the frozen-sensor run tripped as expected.
+    each run, the same columns in summary.csv, and the frozen-sensor run tripped as expected;
+  - config/campaigns/bench-acceptance.yaml against one wtsim-emulator up throughout (a real
+    drive's bench): exit 0, its five runs as the file expects, each spun up in CSV from where the
+    last one left the shaft (the first from rest) and ramped to rest below the start-up's
+    tolerance, then disabled.
 Prints the summary table. Exit 1 on the first failure."""
 import csv
 import json
@@ -66,6 +70,7 @@ def main(out):
         else:
             check(r["outcome"] == "completed", f"{r['id']} completed")
     check("does not behave" not in second, "every run behaves as the campaign expects")
+    acceptance(out)
     for g in ("suppressor", "frozen-sensor"):
         check((c / "figures" / f"{g}_prediction.png").exists(),
               f"figures/{g}_prediction.png: the runs beside their prediction")
@@ -74,6 +79,42 @@ def main(out):
         return 1
     print("all real-time campaign checks passed")
     return 0
+
+
+def acceptance(out):
+    acc = out / "acc"
+    rc = (out / "acc.rc").read_text().strip()
+    log = (out / "acc.log").read_text()
+    check(rc == "0", f"bench-acceptance.yaml on the pair: exit 0 (got {rc}); its log:\n{log}")
+    check("does not behave" not in log, "bench-acceptance: every run as the file expects")
+    check((out / "acc-emulator.rc").read_text().strip() == "0",
+          "the one wtsim-emulator stayed up through the campaign and stopped cleanly")
+    order = ["identification", "strategies__multiple=2.5", "strategies__multiple=10",
+             "wind-step", "fault-ramp"]
+    tolerance = 0.2  # startup.speed_tolerance_radps, config/scenarios/table1.yaml
+    last = None
+    for rid in order:
+        path = acc / "runs" / rid / "controller.json"
+        if not path.exists():
+            check(False, f"bench-acceptance: {rid} ran")
+            continue
+        sp = json.loads(path.read_text()).get("speed_phases") or {}
+        print(f"  {rid:26} from {sp.get('from_speed_radps', float('nan')):7.3f} rad/s, "
+              f"spin-up {sp.get('spin_up_s', float('nan')):.2f} s to "
+              f"{sp.get('speed_at_t0_radps', float('nan')):.3f}, torque step "
+              f"{sp.get('torque_step_nm', float('nan')):.3f} N m, disabled at "
+              f"{sp.get('disable_speed_radps', float('nan')):.3f} rad/s")
+        check(sp.get("spun_up") is True and sp.get("mode") == "CSV", f"{rid}: spun up in CSV")
+        frm = sp.get("from_speed_radps", float("nan"))
+        if last is None:
+            check(frm == 0.0, f"{rid}: from rest, as the emulator powered up ({frm})")
+        else:  # where the last run left it, a second of settling later
+            check(abs(frm - last) < tolerance, f"{rid}: from where the last run left the shaft "
+                  f"({frm:.3f} rad/s; the last run disabled it at {last:.3f})")
+        check(sp.get("ramped_to_rest") is True and sp.get("disabled") is True
+              and abs(sp.get("disable_speed_radps", 1e9)) < tolerance,
+              f"{rid}: ramped to rest (below {tolerance} rad/s) and disabled")
+        last = sp.get("disable_speed_radps", float("nan"))
 
 
 if __name__ == "__main__":

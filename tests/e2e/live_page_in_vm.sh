@@ -1,7 +1,8 @@
 # Runs inside vcan-setup/vm-run --forward HOSTPORT:8080 (busybox sh, vcan0 up, wtsim on PATH,
 # outputs to $WTSIM_OUT). The real pair with the operator page on 0.0.0.0:8080, reached from the
 # host through the forwarded port (tests/e2e/run_live_page_vm.py drives the browsers there). The
-# speed sensor freezes at 150 s: the controller trips, ramps to zero, stops cleanly, and keeps
+# speed sensor freezes at $freeze s (run_live_page_vm.py's FREEZE_S, set before this script): the
+# controller trips, ramps to zero, stops cleanly, and keeps
 # serving the final state for 40 s (--http-linger-s). The controller's memory (VmRSS) is sampled
 # every second.
 set -u
@@ -21,11 +22,11 @@ done
 wide="--set compensation.multiple=2.5 --set emulator.watchdog_cycles=75 --set can.drive_consumer_ms=3000
  --set realtime.max_consecutive_overruns=75 --set can.drive_file=/tmp/wtsim-emulated.yaml
  --set can.generator_file=/tmp/wtsim-emulated-generator.yaml"
-wtsim-emulator --config $cfg $slow $wide --set emulator.faults.freeze_speed_at_s=150 --interface vcan0 \
+wtsim-emulator --config $cfg $slow $wide --set emulator.faults.freeze_speed_at_s=$freeze --interface vcan0 \
   --summary-json $o/emulator.json > $o/emulator.log 2>&1 &
 emu=$!
 sleep 0.5
-wtsim-controller --config $cfg $slow $wide --interface vcan0 --duration-s 170 \
+wtsim-controller --config $cfg $slow $wide --interface vcan0 --duration-s $((freeze + 20)) \
   --http 0.0.0.0:8080 --http-linger-s 40 \
   --telemetry $o/telemetry.csv --summary-json $o/controller.json > $o/controller.log 2>&1 &
 ctl=$!

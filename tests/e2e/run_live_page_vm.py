@@ -12,7 +12,8 @@ script, on the host, follows the controller's clock (its /api/status time_s) thr
   C  then             hostile clients: a stream that is never read, 40 idle connections, a 20 kB
                       header, an unknown path, a POST; and one watching browser that checks the
                       cycle count advances, every chart has points and the fault shows;
-  the sensor freezes at 150 s: the controller trips, and the page must show it.
+  the sensor freezes at FREEZE_S (240 s): the controller trips, and the page must show it. (At
+  150 s, 5 chromium starts under software emulation once took until after the freeze.)
 Asserted (the functional part): the clients were counted, each refusal is the right status, the
 server answered throughout, the controller tripped on the frozen sensor at the time offline says
 and stopped cleanly, its memory stayed bounded. Reported, not asserted (latency is a figure, not a
@@ -83,6 +84,11 @@ def raw(port, data, timeout=20.0):
             return int(parts[1]) if len(parts) > 1 and parts[0].startswith(b"HTTP/") else None
     except (OSError, ValueError):
         return None
+
+
+# The speed sensor's freeze (s of the run): after phases S, B and C, however slowly the browsers
+# start (phase B began at 83 s in CI, once after 140 s).
+FREEZE_S = 240
 
 
 class Status:
@@ -189,7 +195,7 @@ def main():
     vm = subprocess.Popen(
         [os.path.join(root, "vcan-setup", "vm-run"), "--kernel", a.kernel, "--build",
          os.path.join(a.build, "src"), "--timeout", "900", "--forward", "%d:8080" % port,
-         "--out", out, "--", "uname -v > $WTSIM_OUT/uname; " + scene],
+         "--out", out, "--", "uname -v > $WTSIM_OUT/uname; freeze=%d; " % FREEZE_S + scene],
         stdout=open(os.path.join(out, "vm-run.log"), "w"), stderr=subprocess.STDOUT,
         start_new_session=True)
     st = Status(url)
@@ -346,10 +352,11 @@ def main():
     fault = ctl.get("fault") or {}
     check(crc == "3" and fault.get("cause") == "sensor_frozen",
           "the controller tripped on the frozen sensor (exit %s, %s)" % (crc, fault))
-    # Offline, the freeze at 150 s trips at 150 s + 25 T or somewhat later (faults.yaml: [20.99, 22]
-    # for a freeze at 20 s).
-    check(150.99 <= fault.get("at_s", 0) <= 152.0, "the trip at %.2f s, in [150.99, 152] as offline"
-          % fault.get("at_s", 0))
+    # Offline, a freeze at F trips at F + 25 T or somewhat later (faults.yaml: [20.99, 22] for a
+    # freeze at 20 s).
+    lo, hi = FREEZE_S + 0.99, FREEZE_S + 2.0
+    check(lo <= fault.get("at_s", 0) <= hi, "the trip at %.2f s, in [%.2f, %.2f] as offline"
+          % (fault.get("at_s", 0), lo, hi))
     check(ctl.get("stopped_clean") is True, "the clean stop after the trip")
     http = ctl.get("http") or {}
     check(http.get("streams_opened", 0) >= a.clients + 2,

@@ -17,6 +17,7 @@
 #include "wtsim/control/analysis.hpp"
 #include "wtsim/control/telemetry.hpp"
 #include "wtsim/model/reference_turbine.hpp"
+#include "wtsim/model/turbine.hpp"
 
 namespace wtsim::sim {
 namespace {
@@ -199,6 +200,29 @@ TEST(OfflineBench, TorqueSineRunsWithTheDefaultProtection) {
   EXPECT_EQ(r.metrics.fault, control::FaultCause::kNone);
   ASSERT_TRUE(r.metrics.deviations.has_value());
   EXPECT_GT(dev(r).ref_acc_rms, 0.0);
+}
+
+// From rest with a measured generator (the equipment under test makes its torque, by the
+// turbine's generator law at the speed it measures): through the hold the drive motor's speed
+// loop holds the start speed against that torque, and the preset adds it to the compensated
+// loop's steady state, so the switch is bumpless there too.
+TEST(OfflineBench, FromRestTheSpeedLoopHoldsTheStartSpeedAgainstAMeasuredGenerator) {
+  const config::Scenario s =
+      config::load_scenario(kTable1, {"can.generator_mode=measured", "duration_s=30"});
+  const RunResult r = run_offline(s);
+  EXPECT_EQ(r.metrics.outcome, Outcome::kCompleted);
+  ASSERT_TRUE(r.spin_up.has_value());
+  const canopen::SpeedReport& sp = *r.spin_up;
+  EXPECT_TRUE(sp.spun_up);
+  EXPECT_EQ(sp.start_speed_radps, 0.0);
+  const double w0 = initial_operating_point(s).speed_radps;
+  EXPECT_NEAR(sp.speed_at_t0_radps, w0, 0.2);  // startup.speed_tolerance_radps
+  // The generator's torque at that speed, from the turbine's law itself (a load: it brakes).
+  const double load_nm =
+      model::Turbine(s.turbine).generator_torque_bench(sp.speed_at_t0_radps, 0.0);
+  ASSERT_GT(load_nm, 1.0);
+  EXPECT_NEAR(sp.holding_torque_nm, load_nm, 0.3) << "the speed loop holds against the load";
+  EXPECT_GT(sp.preset_torque_nm, 0.5 * load_nm) << "the preset carries the measured torque";
 }
 
 // The RMS of the bench's speed minus the delay-aligned reference's over [from_s, to_s).

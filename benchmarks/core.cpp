@@ -1,6 +1,6 @@
 // Cost of the per-cycle work: a filter step, a strategy step, a whole controller-core cycle
 // (turbine, wind, strategy and protection) and an emulator cycle of the shaft.
-// Run: build/release/bench/wtsim_bench_core
+// Run: build/release/benchmarks/wtsim_benchmark_core
 
 #include <benchmark/benchmark.h>
 

@@ -1,6 +1,6 @@
 // Speed of the offline bench: simulated seconds per wall-clock second for one run of the
 // Table 1 scenario (Kaimal wind, suppressor, M = 10) with 1 ms shaft sub-steps, references
-// included. Run: build/release/bench/wtsim_bench_offline
+// included. Run: build/release/benchmarks/wtsim_benchmark_offline
 
 #include <benchmark/benchmark.h>
 

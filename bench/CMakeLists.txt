@@ -1,7 +1,0 @@
-find_package(benchmark REQUIRED)
-add_executable(wtsim_bench_core bench_core.cpp)
-target_link_libraries(wtsim_bench_core PRIVATE wtsim_config benchmark::benchmark)
-target_compile_definitions(wtsim_bench_core PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_executable(wtsim_bench_offline bench_offline.cpp)
-target_link_libraries(wtsim_bench_offline PRIVATE wtsim_config benchmark::benchmark)
-target_compile_definitions(wtsim_bench_offline PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

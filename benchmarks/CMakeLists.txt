@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+add_executable(wtsim_benchmark_core core.cpp)
+target_link_libraries(wtsim_benchmark_core PRIVATE wtsim_config benchmark::benchmark)
+target_compile_definitions(wtsim_benchmark_core PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_executable(wtsim_benchmark_offline offline.cpp)
+target_link_libraries(wtsim_benchmark_offline PRIVATE wtsim_config benchmark::benchmark)
+target_compile_definitions(wtsim_benchmark_offline PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -5,3 +5,6 @@ target_compile_definitions(wtsim_benchmark_core PRIVATE WTSIM_SOURCE_DIR="${PROJ
 add_executable(wtsim_benchmark_offline offline.cpp)
 target_link_libraries(wtsim_benchmark_offline PRIVATE wtsim_config benchmark::benchmark)
 target_compile_definitions(wtsim_benchmark_offline PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_executable(wtsim_benchmark_canopen canopen.cpp)
+target_link_libraries(wtsim_benchmark_canopen PRIVATE wtsim_config benchmark::benchmark)
+target_compile_definitions(wtsim_benchmark_canopen PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

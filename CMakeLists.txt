@@ -17,11 +17,15 @@ endif()
 option(WTSIM_FUZZ "Build the libFuzzer targets (clang)" OFF)
 set(WTSIM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 
-# ccache, when it is installed: a rebuild after a small change, or a second build tree of the same
-# sources (CCACHE_BASEDIR set to their common parent), compiles only what changed.
+# ccache, when it is installed (tools/install-deps test installs it): a second build tree of the
+# same sources, a fresh clone beside this one among them, compiles only what differs. Paths are
+# hashed relative to the checkout's parent (CCACHE_BASEDIR) and without the build directory
+# (CCACHE_NOHASHDIR: the debug information then names the first tree's directory).
 find_program(WTSIM_CCACHE ccache)
 if(WTSIM_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${WTSIM_CCACHE})
+  cmake_path(GET PROJECT_SOURCE_DIR PARENT_PATH wtsim_checkout_parent)
+  set(CMAKE_CXX_COMPILER_LAUNCHER env CCACHE_BASEDIR=${wtsim_checkout_parent} CCACHE_NOHASHDIR=1
+                                  ${WTSIM_CCACHE})
 endif()
 
 # Warnings are errors everywhere (CMAKE_COMPILE_WARNING_AS_ERROR is set by the presets

@@ -1,8 +1,17 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The tests' own code (fixtures, rigs, assertions) is compiled with -Og -g1 whatever the preset:
+# about a third of the time of -O2 -g (4.5 s against 13.9 s of CPU for canopen_master_test.cpp),
+# with line tables for a failure's backtrace. The code under test, in the libraries and programs,
+# keeps the preset's flags.
+function(wtsim_test_code target)
+  target_compile_options(${target} PRIVATE -Og -g1)
+endfunction()
+
 add_library(wtsim_test_support STATIC support/alloc_counter.cpp)
 target_include_directories(wtsim_test_support PUBLIC support)
+wtsim_test_code(wtsim_test_support)
 
 add_executable(wtsim_unit_tests
   unit/transfer_function_test.cpp
@@ -45,6 +54,7 @@ add_executable(wtsim_unit_tests
   unit/self_tuning_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+wtsim_test_code(wtsim_unit_tests)
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
                       wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
 # The operator page's data (built with the real-time programs).
@@ -52,7 +62,7 @@ if(TARGET wtsim_web)
   target_sources(wtsim_unit_tests PRIVATE unit/web_live_test.cpp)
   target_link_libraries(wtsim_unit_tests PRIVATE wtsim_web)
 endif()
-gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # The emulated drive's EDS as the device itself writes it (canopen::DriveDevice::write_eds): how
 # config/can/wtsim-drive.eds, the published and reviewed EDS, is regenerated (by hand; the build
@@ -73,6 +83,7 @@ add_executable(wtsim_integration_tests
   integration/recursive_identify_bench_test.cpp
   integration/self_tuning_acceptance_test.cpp
 )
+wtsim_test_code(wtsim_integration_tests)
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_ident wtsim_test_support
                       GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)
 # wtsim identify's candump log: a CANopen session over a known two-tap plant.
@@ -89,7 +100,7 @@ if(TARGET wtsim_web)
   target_compile_definitions(wtsim_integration_tests PRIVATE
                              WTSIM_DYGRAPHS_DIR="${WTSIM_DYGRAPHS_DIR}")
 endif()
-gtest_discover_tests(wtsim_integration_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(wtsim_integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
 
 # clang-format applied to every C++ source: fails when a file is not formatted.
 find_program(CLANG_FORMAT clang-format REQUIRED)
@@ -105,7 +116,8 @@ add_test(NAME clang_format_applied
 if(NOT WTSIM_SANITIZE AND NOT WTSIM_FUZZ)
   add_test(NAME clang_tidy_clean
            COMMAND ${PROJECT_SOURCE_DIR}/tools/run-clang-tidy ${CMAKE_BINARY_DIR})
-  set_tests_properties(clang_tidy_clean PROPERTIES LABELS lint TIMEOUT 1800)
+  # The longest of the tests outside the VMs: started first.
+  set_tests_properties(clang_tidy_clean PROPERTIES LABELS lint TIMEOUT 1800 COST 1000)
 endif()
 
 # End-to-end: the real pair on a real vcan0, inside the VM harness (every run), and directly on
@@ -118,32 +130,35 @@ add_test(NAME e2e_vcan_pair_host
 add_test(NAME e2e_vcan_pair_vm_rt
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_pair_vm.sh ${CMAKE_BINARY_DIR} --kernel rt)
 set_tests_properties(e2e_vcan_pair_vm e2e_vcan_pair_vm_rt e2e_vcan_pair_host PROPERTIES
-  LABELS e2e RUN_SERIAL TRUE TIMEOUT 1500 SKIP_RETURN_CODE 77)
+  LABELS e2e TIMEOUT 1500 SKIP_RETURN_CODE 77 COST 120)
 # The pair at SCHED_FIFO under load (a hog per CPU, a CAN flood on 0x555, the telemetry reader
 # stopped for 2 s so the ring overflows), cyclictest alongside; on both kernels.
 foreach(kernel stock rt)
   add_test(NAME e2e_load_vm_${kernel}
            COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_load_vm.sh ${CMAKE_BINARY_DIR} --kernel ${kernel})
-  set_tests_properties(e2e_load_vm_${kernel} PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+  # Its guest keeps both of its virtual CPUs (two host threads) busy: it counts as two of the VM
+  # lane's slots, and the two kernels' runs take turns.
+  set_tests_properties(e2e_load_vm_${kernel} PROPERTIES LABELS e2e TIMEOUT 900 PROCESSORS 2
+                       RESOURCE_LOCK vm_guest_load COST 70)
 endforeach()
 # The emulated drive driven by a CANopen master that is not wtsim's controller: plain cansend
 # NMT, SDO, SYNC and RPDO frames (tests/e2e/third_party_master.sh) by the EDS's standard
 # sequence, checked from the candump log against the EDS and the DBC (check_third_party.py).
 add_test(NAME e2e_third_party_master_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_third_party_vm.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(e2e_third_party_master_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+set_tests_properties(e2e_third_party_master_vm PROPERTIES LABELS e2e TIMEOUT 900 COST 60)
 # Commissioning from the drive itself: wtsim drive probe of the emulator's two drives (SDO uploads
 # only, checked frame by frame in the bus log), then wtsim-controller on the probed drive files to
 # its clean stop (tests/e2e/probe_in_vm.sh, check_probe.py).
 add_test(NAME e2e_drive_probe_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_probe_vm.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(e2e_drive_probe_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+set_tests_properties(e2e_drive_probe_vm PROPERTIES LABELS e2e TIMEOUT 900 COST 60)
 # The identification on the real pair: the emulator's plant mismatched against the design;
 # wtsim-controller --identify and wtsim identify on its telemetry agree with the plant, and
 # compensation.design identified redesigns the loop (check_identify.py).
 add_test(NAME e2e_identify_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_identify_vm.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 900)
+set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e TIMEOUT 900 COST 90)
 # A YAML campaign on the real pair (wtsim campaign --realtime --emulator): three runs of 20 s,
 # stopped in the second and resumed without redoing the first, one tripping as expected, the
 # report's real-time table and prediction error; then config/campaigns/bench-acceptance.yaml
@@ -151,14 +166,15 @@ set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEO
 # (check_campaign.py).
 add_test(NAME e2e_realtime_campaign_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_campaign_vm.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(e2e_realtime_campaign_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 1500)
+set_tests_properties(e2e_realtime_campaign_vm PROPERTIES LABELS e2e TIMEOUT 1500 COST 400)
 # The live operator page (wtsim-controller --http) on the real pair in the VM, from headless
 # chromium on the host through vm-run --forward: five clients, hostile ones, the trip on the page;
 # the loop's latency with and without the clients reported (run_live_page_vm.py).
 add_test(NAME e2e_live_page_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_live_page_vm.py ${CMAKE_BINARY_DIR}
                  --out ${CMAKE_BINARY_DIR}/tests/artefacts/live-page)
-set_tests_properties(e2e_live_page_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 1200)
+# Five headless chromium on the host beside the VM: two of the VM lane's slots.
+set_tests_properties(e2e_live_page_vm PROPERTIES LABELS e2e TIMEOUT 1200 PROCESSORS 2 COST 300)
 # The headless chromium driver's own test, and wtsim view's pages in it (screenshots kept in
 # tests/artefacts of the build tree).
 add_test(NAME web_browser_driver COMMAND ${PROJECT_SOURCE_DIR}/tests/web/browser_selftest.py)
@@ -170,12 +186,12 @@ set_tests_properties(web_browser_driver web_view_pages_in_chromium PROPERTIES LA
 add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
 add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)
-set_tests_properties(vm_run_reports_status_and_times_out PROPERTIES LABELS e2e RUN_SERIAL TRUE
+set_tests_properties(vm_run_reports_status_and_times_out PROPERTIES LABELS e2e COST 40
                      TIMEOUT 600)
 # vm-run --forward: busybox httpd in the VM answers the host's curl on 127.0.0.1:PORT.
 add_test(NAME vm_run_forwards_tcp_to_the_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_forward_test.sh ${CMAKE_BINARY_DIR}/src)
-set_tests_properties(vm_run_forwards_tcp_to_the_vm PROPERTIES LABELS e2e RUN_SERIAL TRUE
+set_tests_properties(vm_run_forwards_tcp_to_the_vm PROPERTIES LABELS e2e COST 30
                      TIMEOUT 600)
 add_test(NAME systemd_units_verify
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/systemd_verify_test.sh ${CMAKE_BINARY_DIR}/src)

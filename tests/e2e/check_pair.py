@@ -278,22 +278,32 @@ def main():
            f"link down: controller trips on the long outage (stopped by {c4['stopped_by']}, "
            f"{c4['feedback_missing']} feedback missing)")
     t4 = list(csv.DictReader(open(os.path.join(out, "link", "telemetry.csv"))))
-    # From 4.6 s (the short outage, at about 3 s, is over) to the long outage, found as the first
-    # run of more than 10 cycles without feedback (the short one is about 6): a loaded host
-    # starts it as early as 7.48 s, 4 s after the short one, so no fixed end of the window.
-    t_long, run = None, []
-    for r in t4:
-        if float(r["time_s"]) <= 4.6:
+    # The scene takes vcan0 down for 0.1 s once the run has 75 cycles (3 s), and for 3 s about
+    # 4 s later: the short outage is the first cycles without feedback after the rows written
+    # when the scene started it (short_after_rows), the long one the first run of more than 10
+    # (the short one is about 6). Between the two, from 0.5 s after the
+    # short one, feedback is back on every cycle; no fixed times, as a loaded host starts both
+    # later.
+    after = int(open(os.path.join(out, "link", "short_after_rows")).read())
+    short_end, t_long, run = None, None, []
+    for r in t4[max(after, 0):]:
+        ok = r["feedback_ok"] == "1"
+        if short_end is None:
+            if not ok:
+                run.append(float(r["time_s"]))
+            elif run:
+                short_end, run = float(r["time_s"]), []
             continue
-        run = [] if r["feedback_ok"] == "1" else run + [float(r["time_s"])]
+        run = [] if ok else run + [float(r["time_s"])]
         if len(run) > 10:
             t_long = run[0]
             break
-    between = [r for r in t4 if 4.6 < float(r["time_s"]) < (t_long or 0)]
-    expect(t_long is not None and t_long - 4.6 >= 1.5
+    start = (short_end or 0) + 0.5
+    between = [r for r in t4 if start < float(r["time_s"]) < (t_long or 0)]
+    expect(short_end is not None and t_long is not None and t_long - start >= 1.5
            and all(r["feedback_ok"] == "1" for r in between),
            "link down: the short outage is ridden through, feedback back afterwards "
-           f"(4.6 s to the long outage at {t_long} s)")
+           f"(the short outage over at {short_end} s, the long one at {t_long} s)")
     expect(open(os.path.join(out, "link", "short_state")).read().strip() == "down",
            "link down: the short outage took vcan0 down")
     expect(c4["bus"]["down_events"] + c4["send_failures"] > 0, "link down: controller reported it")

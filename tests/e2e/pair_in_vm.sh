@@ -10,6 +10,15 @@ slow="--set realtime.feedback_timeout_s=0.03"
 at_speed="--set bench.start=at_speed"
 o=$WTSIM_OUT
 mkdir -p $o/normal $o/kill_emulator $o/kill_controller $o/link
+# The scenes that act mid-run wait for the run's cycles, not for a time: on a loaded machine the
+# start-up takes longer. wait_rows FILE N: until the telemetry FILE has N rows after its header
+# (its writer flushes within a few cycles), at most 60 s.
+wait_rows() {
+  i=0
+  while [ "$(cat "$1" 2>/dev/null | wc -l)" -le "$2" ] && [ $i -lt 600 ]; do
+    sleep 0.1; i=$((i + 1))
+  done
+}
 
 echo "== scene 1: normal run, 601 cycles, candump and cyclictest alongside"
 wtsim-emulator --config $cfg --interface vcan0 --summary-json $o/normal/emulator.json &
@@ -55,9 +64,9 @@ candump -L vcan0 > $o/kill_emulator/candump.log &
 dump=$!
 sleep 0.5
 wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 30 \
-  --summary-json $o/kill_emulator/controller.json &
+  --summary-json $o/kill_emulator/controller.json --telemetry $o/kill_emulator/telemetry.csv &
 ctl=$!
-sleep 5
+wait_rows $o/kill_emulator/telemetry.csv 100
 kill -KILL $emu
 wait $ctl; echo $? > $o/kill_emulator/controller.rc
 kill $dump; wait $dump 2>/dev/null
@@ -66,9 +75,10 @@ echo "== scene 3: the controller is killed mid-run"
 wtsim-emulator --config $cfg $at_speed --interface vcan0 --summary-json $o/kill_controller/emulator.json &
 emu=$!
 sleep 0.5
-wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 30 &
+wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 30 \
+  --telemetry $o/kill_controller/telemetry.csv &
 ctl=$!
-sleep 5
+wait_rows $o/kill_controller/telemetry.csv 100
 kill -KILL $ctl
 sleep 2
 kill -TERM $emu; wait $emu; echo $? > $o/kill_controller/emulator.rc
@@ -83,7 +93,7 @@ sleep 0.5
 wtsim-controller --config $cfg $slow $at_speed --interface vcan0 --duration-s 30 \
   --summary-json $o/term_controller/controller.json --telemetry $o/term_controller/telemetry.csv &
 ctl=$!
-sleep 4
+wait_rows $o/term_controller/telemetry.csv 75
 kill -TERM $ctl; wait $ctl; echo $? > $o/term_controller/controller.rc
 sleep 0.5
 # The drives were left ready (switched on, not enabled); their consumers saw the controller's
@@ -110,7 +120,9 @@ sleep 0.5
 wtsim-controller --config $cfg $slow $at_speed $link --interface vcan0 --duration-s 30 \
   --summary-json $o/link/controller.json --telemetry $o/link/telemetry.csv &
 ctl=$!
-sleep 4
+wait_rows $o/link/telemetry.csv 75
+# The rows written by now (the writer may lag the loop): the short outage comes after them.
+echo $(($(wc -l < $o/link/telemetry.csv) - 1)) > $o/link/short_after_rows
 # One ip process for both: starting ip takes 70 ms under software emulation on the stock
 # kernel and 150 to 200 ms on the PREEMPT_RT one, which made the "0.1 s" outage last 0.5 s
 # there, past the watchdog. The 0.1 s count from when vcan0 is seen down (ip may start late).

@@ -181,8 +181,13 @@ add_test(NAME web_browser_driver COMMAND ${PROJECT_SOURCE_DIR}/tests/web/browser
 add_test(NAME web_view_pages_in_chromium
          COMMAND ${PROJECT_SOURCE_DIR}/tests/web/view_test.py $<TARGET_FILE:wtsim> ${PROJECT_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/tests/artefacts)
-set_tests_properties(web_browser_driver web_view_pages_in_chromium PROPERTIES LABELS web
-                     TIMEOUT 300)
+# The live page's charts, fed a recorded run as a stream by a local server (the page as built
+# into wtsim): they follow their data on both axes and nothing is drawn over it.
+add_test(NAME web_live_page_in_chromium
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/web/live_page_test.py $<TARGET_FILE:wtsim>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/tests/artefacts)
+set_tests_properties(web_browser_driver web_view_pages_in_chromium web_live_page_in_chromium
+                     PROPERTIES LABELS web TIMEOUT 300)
 add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
 add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)

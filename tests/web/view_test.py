@@ -9,10 +9,15 @@ in the DOM, against the recorded files themselves (not against what the page pri
   - each chart has one point per telemetry line;
   - the fault shows, with the cause and time of the first faulted line of the CSV;
   - the time slider moves the 60 s window (the chart's x range), and play advances it;
+  - the charts follow their data (charts.py): Table 1 as configured (M = 10, 300 s from rest),
+    whose speed rises past its first minute's range (to 150 rad/s at 213 s), with the slider
+    every 5 s through the run: each chart's x range is the window, its y range contains the
+    data in it and they fill at least half of it, and their min and max points show (inside
+    the plot area, nothing drawn over them: the legend sits outside the plot);
   - the campaign page lists every run of summary.json, a run's link opens its page with its
     points and fault, and unknown runs are 404;
   - no JavaScript error.
-Screenshots are kept in ARTEFACT_DIR (view-run.png, view-campaign.png).
+Screenshots are kept in ARTEFACT_DIR (view-run.png, view-follow.png, view-campaign.png).
 """
 import csv
 import json
@@ -27,6 +32,7 @@ import urllib.request
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import browser  # noqa: E402
+import charts  # noqa: E402
 
 
 def fail(msg):
@@ -89,6 +95,44 @@ def check_run_page(b, rows, what):
     return first
 
 
+def set_slider(b, value):
+    """Moves the slider to value as a user would; its value then (on its 0.04 s steps)."""
+    return b.evaluate('(() => { const s = document.getElementById("slider");'
+                      ' s.value = "%s"; s.dispatchEvent(new Event("input"));'
+                      ' return Number(s.value); })()' % value)
+
+
+def check_follow(b, rows, what, shot):
+    """The charts follow their data at every 5 s of the slider (see the doc); a screenshot at
+    the window that ends just after the run's top speed."""
+    b.wait_for('document.body.dataset.ready === "1"', timeout_s=30)
+    t0, t1 = float(rows[0]["time_s"]), float(rows[-1]["time_s"])
+    span = min(60.0, t1 - t0)
+    top = max(rows, key=lambda r: float(r["speed_radps"]))
+    ends, e = [], t0 + span
+    while e < t1:
+        ends.append(e)
+        e += 5.0
+    ends.append(t1)
+    problems, first = [], None
+    for end in ends:
+        end = set_slider(b, "%.2f" % end)
+        got = charts.ranges(b)
+        if first is None:
+            first = [c for c in got if c["id"] == "speed"][0]["y"]
+        problems += charts.problems_of(got, "%s, slider at %.2f s" % (what, end),
+                                       window=(max(t0, end - span), max(end, t0 + span)))
+    if float(top["speed_radps"]) <= first[1]:
+        fail("%s: the speed (at most %s rad/s) never leaves its first window's range %s: "
+             "nothing to follow" % (what, top["speed_radps"], first))
+    if problems:
+        fail("%s: %d problems at %d positions of the slider; the first ones:\n  %s" %
+             (what, len(problems), len(ends), "\n  ".join(problems[:8])))
+    set_slider(b, "%.2f" % min(t1, float(top["time_s"]) + 2.0))
+    b.screenshot(shot)
+    return first, float(top["speed_radps"]), len(ends)
+
+
 def main():
     if len(sys.argv) != 4:
         print(__doc__)
@@ -131,6 +175,25 @@ def main():
                     fail("JavaScript errors on the run page: %s" % errors)
             if http_status(url + "api/series?run=x") != 404:
                 fail("a run page serves ?run= of a run it does not have")
+        finally:
+            stop_view(p)
+
+        # Issue 22: Table 1 as configured, its speed up to 150 rad/s past its first minute's.
+        run = os.path.join(d, "table1")
+        subprocess.run([wtsim, "simulate", table1, "--out", run], check=True,
+                       stdout=subprocess.DEVNULL)
+        rows = read_csv(os.path.join(run, "telemetry.csv"))
+        p, url = start_view(wtsim, run)
+        try:
+            with browser.Browser(url) as b:
+                first, top, n = check_follow(b, rows, "Table 1 run",
+                                             os.path.join(artefacts, "view-follow.png"))
+                print("view_test: the charts follow the Table 1 run at %d slider positions; its "
+                      "speed rises to %.1f rad/s past the first window's y range [%.1f, %.1f]" %
+                      (n, top, first[0], first[1]), flush=True)
+                errors = b.console_errors()
+                if errors:
+                    fail("JavaScript errors on the Table 1 run's page: %s" % errors)
         finally:
             stop_view(p)
 

@@ -38,9 +38,10 @@ void ControllerNode::flush() noexcept {
 }
 
 void ControllerNode::handle(const can::Frame& f, std::int64_t now_ns, bool before_sync) noexcept {
-  if (before_sync && f.id > kTpdo1Base && f.id < kTpdo1Base + 0x80 &&
-      master_.index_of(static_cast<std::uint8_t>(f.id - kTpdo1Base)) >= 0) {
-    ++stats_.feedback_late;  // its cycle is over: not this cycle's feedback
+  if (f.id > kTpdo1Base && f.id < kTpdo1Base + 0x80) {
+    const int i = master_.index_of(static_cast<std::uint8_t>(f.id - kTpdo1Base));
+    if (before_sync && i >= 0) ++stats_.feedback_late;  // its cycle is over: not this one's
+    if (!before_sync && i == static_cast<int>(kDriveIndex)) feedback_ns_ = now_ns;
   }
   if (!master_.on_frame(f, now_ns)) ++stats_.frames_rejected;
   flush();  // an SDO answer may have a next request
@@ -148,6 +149,7 @@ bool ControllerNode::finish_cycle(double t, control::ControlRecord& rec,
   fresh_ = master_.feedback(kDriveIndex).fresh &&
            (mode_ != GeneratorMode::kMeasured || master_.feedback(kGeneratorIndex).fresh);
   if (!fresh_) ++stats_.feedback_missing;
+  if (fresh_) core_.cycle_timing(static_cast<double>(feedback_ns_) * 1e-9 - t);
   fb_ = feedback();
   if (fresh_ && (fb_.status & model::kStatusFault)) ++stats_.drive_faulted_cycles;
   if (fresh_ && (fb_.status & model::kStatusCommandRefused)) ++stats_.drive_limited_cycles;

@@ -16,7 +16,8 @@ ControllerCore::ControllerCore(const ControllerConfig& c, const model::Turbine* 
       wind_(wind),
       strategy_(c.strategy, c.design),
       protection_(c.protection, c.design.period_s, c.design.shaft_inertia_kgm2),
-      tuning_(c.tuning, c.excitation, c.design) {
+      tuning_(c.tuning, c.excitation, c.design),
+      late_tolerance_s_(0.25 * c.design.period_s) {
   if (c.input == ControllerConfig::Input::kWind && (turbine == nullptr || wind == nullptr)) {
     throw std::invalid_argument("the wind input needs a turbine and a wind model");
   }
@@ -39,6 +40,21 @@ void ControllerCore::reset(double t0, double speed0) noexcept {
   protection_.reset(speed0);
   last_u_ = strategy_.steady_state(dt).command_nm;
   offset_ = offset_step_ = 0.0;
+  timing_count_ = timing_next_ = 0;
+  late_ = false;
+}
+
+void ControllerCore::cycle_timing(double sampled_s) noexcept {
+  if (!std::isfinite(sampled_s)) return;
+  timing_[timing_next_] = sampled_s;
+  timing_next_ = (timing_next_ + 1) % kTimingWindow;
+  timing_count_ = std::min(timing_count_ + 1, kTimingWindow);
+  // The usual: the median of the window (this cycle's included), on a copy (no allocation).
+  std::array<double, kTimingWindow> v = timing_;
+  const auto end = v.begin() + static_cast<std::ptrdiff_t>(timing_count_);
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(timing_count_ / 2);
+  std::nth_element(v.begin(), mid, end);
+  late_ = std::abs(sampled_s - *mid) > late_tolerance_s_;
 }
 
 bool ControllerCore::reset_fault(double t) noexcept {
@@ -56,7 +72,8 @@ bool ControllerCore::reset_fault(double t) noexcept {
 
 model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh, double t,
                                        ControlRecord& rec) noexcept {
-  rec.flags = 0;
+  rec.flags = late_ ? kRecordLate : 0;
+  late_ = false;
   if (!protection_.check_feedback(fb, fresh, t)) rec.flags |= kRecordFeedbackHeld;
   const model::FeedbackMsg& good = protection_.held();
   const double w = good.speed_radps;

@@ -90,6 +90,7 @@ ident::CycleSample cycle_sample(const ControlRecord& r) noexcept {
   c.feedback_held = (r.flags & kRecordFeedbackHeld) != 0;
   c.limited = (r.flags & kRecordLimited) != 0;
   c.faulted = (r.flags & kRecordFaulted) != 0;
+  c.late = (r.flags & kRecordLate) != 0;
   c.applied_nm = r.applied_torque_nm;
   return c;
 }

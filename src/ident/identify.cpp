@@ -112,9 +112,11 @@ struct Slot {
   bool held = false;
   bool limited = false;
   bool faulted = false;
+  bool late_speed = false;    // sampled off its instant (CycleSample::late)
+  bool late_command = false;  // actuated off its instant: late, or the cycle before a missing one
 };
 
-enum class Cause : std::uint8_t { kUsable, kOutOfRange, kGap, kFaulted, kLimited, kHeld };
+enum class Cause : std::uint8_t { kUsable, kOutOfRange, kGap, kFaulted, kLimited, kHeld, kLate };
 
 // Row k (the increment omega_{k+1} - omega_k) for the candidates dlo..dhi at once: what keeps it
 // out, by the first cause in the order of Exclusions.
@@ -134,7 +136,56 @@ Cause classify(const std::vector<Slot>& s, std::ptrdiff_t k, int dlo, int dhi) {
     if (at(i).limited) return Cause::kLimited;
   }
   if (at(k).held || at(k + 1).held) return Cause::kHeld;
+  if (at(k).late_speed || at(k + 1).late_speed) return Cause::kLate;
+  for (std::ptrdiff_t i = first; i <= last_cmd; ++i) {
+    if (at(i).late_command) return Cause::kLate;
+  }
   return Cause::kUsable;
+}
+
+// Counts a row left out by its cause.
+void count(Exclusions& e, Cause c) {
+  switch (c) {
+    case Cause::kGap:
+      ++e.gaps;
+      break;
+    case Cause::kFaulted:
+      ++e.faulted;
+      break;
+    case Cause::kLimited:
+      ++e.limited;
+      break;
+    case Cause::kHeld:
+      ++e.held;
+      break;
+    case Cause::kLate:
+      ++e.late;
+      break;
+    case Cause::kUsable:
+    case Cause::kOutOfRange:
+      break;
+  }
+}
+
+// Too few rows (common to the candidates, or the winner's): the refusal by the largest cause.
+Refusal too_few(const Exclusions& e, std::string& what) {
+  const std::size_t gaps = e.gaps + e.held + e.late;
+  if (e.faulted >= gaps && e.faulted >= e.limited) {
+    what = "a latched fault";
+    return Refusal::kFaulted;
+  }
+  if (e.limited >= gaps) {
+    what = "limited commands";
+    return Refusal::kSaturated;
+  }
+  what = "missing cycles or held feedback, or cycles off their time";
+  return Refusal::kGaps;
+}
+
+std::string exclusions_text(const Exclusions& e) {
+  return "gaps " + std::to_string(e.gaps) + ", held feedback " + std::to_string(e.held) +
+         ", late " + std::to_string(e.late) + ", faulted " + std::to_string(e.faulted) +
+         ", limited " + std::to_string(e.limited);
 }
 
 struct Fit {
@@ -288,7 +339,13 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
                     "cycle " + std::to_string(i) + " (t = " + fmt(6, c.time_s) +
                         " s): a second sample in one period");
     }
-    s = {c.speed_radps, c.command_nm, c.applied_nm, true, c.feedback_held, c.limited, c.faulted};
+    s = {c.speed_radps, c.command_nm, c.applied_nm, true,  c.feedback_held,
+         c.limited,     c.faulted,    c.late,       c.late};
+  }
+  // The cycle before a missing one: its command was actuated at a SYNC that came late (a drive
+  // latches a synchronous RPDO at the next SYNC), or is not known to have been on time.
+  for (std::size_t i = 0; i + 1 < slots.size(); ++i) {
+    if (slots[i].present && !slots[i + 1].present) slots[i].late_command = true;
   }
   // The period over the whole record (the median step carries the time column's rounding).
   if (!o.period_s) period = (samples.back().time_s - t0) / static_cast<double>(slots.size() - 1);
@@ -300,44 +357,18 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
     const Cause cause = classify(slots, static_cast<std::ptrdiff_t>(k), o.k0_min, o.k0_max);
     if (cause == Cause::kOutOfRange) continue;
     ++candidates;
-    switch (cause) {
-      case Cause::kUsable:
-        common.push_back(k);
-        break;
-      case Cause::kGap:
-        ++res.excluded.gaps;
-        break;
-      case Cause::kFaulted:
-        ++res.excluded.faulted;
-        break;
-      case Cause::kLimited:
-        ++res.excluded.limited;
-        break;
-      case Cause::kHeld:
-        ++res.excluded.held;
-        break;
-      case Cause::kOutOfRange:
-        break;
-    }
+    if (cause == Cause::kUsable) common.push_back(k);
+    count(res.excluded, cause);
   }
-  if (common.size() < min_rows) {
-    const Exclusions& e = res.excluded;
-    const std::size_t gaps = e.gaps + e.held;
-    Refusal why = Refusal::kGaps;
-    std::string what = "missing cycles or held feedback";
-    if (e.faulted >= gaps && e.faulted >= e.limited) {
-      why = Refusal::kFaulted;
-      what = "a latched fault";
-    } else if (e.limited >= gaps) {
-      why = Refusal::kSaturated;
-      what = "limited commands";
-    }
+  const std::size_t min_common = min_common_rows(min_rows);
+  if (common.size() < min_common) {
+    std::string what;
+    const Refusal why = too_few(res.excluded, what);
     return refuse(res, why,
                   std::to_string(common.size()) + " of " + std::to_string(candidates) +
-                      " rows usable, at least " + std::to_string(min_rows) +
-                      " needed; most excluded for " + what + " (gaps " + std::to_string(e.gaps) +
-                      ", held feedback " + std::to_string(e.held) + ", faulted " +
-                      std::to_string(e.faulted) + ", limited " + std::to_string(e.limited) + ")");
+                      " rows usable by every k0 candidate, at least " + std::to_string(min_common) +
+                      " needed; most excluded for " + what + " (" + exclusions_text(res.excluded) +
+                      ")");
   }
 
   // Excitation: the command must move over the regressors' cycles.
@@ -438,10 +469,23 @@ Result identify(std::span<const CycleSample> samples, const IdentifyOptions& o) 
   // The winner on every row it can use.
   const int k0 = bank[best].d;
   std::vector<std::size_t> rows;
+  Exclusions own;
+  std::size_t own_candidates = 0;
   for (std::size_t k = 0; k < slots.size(); ++k) {
-    if (classify(slots, static_cast<std::ptrdiff_t>(k), k0, k0) == Cause::kUsable) {
-      rows.push_back(k);
-    }
+    const Cause cause = classify(slots, static_cast<std::ptrdiff_t>(k), k0, k0);
+    if (cause == Cause::kOutOfRange) continue;
+    ++own_candidates;
+    if (cause == Cause::kUsable) rows.push_back(k);
+    count(own, cause);
+  }
+  if (rows.size() < min_rows) {
+    std::string what;
+    const Refusal why = too_few(own, what);
+    return refuse(res, why,
+                  std::to_string(rows.size()) + " of " + std::to_string(own_candidates) +
+                      " rows usable for k0 = " + std::to_string(k0) + ", at least " +
+                      std::to_string(min_rows) + " needed; most excluded for " + what + " (" +
+                      exclusions_text(own) + ")");
   }
   const Fit f = fit(slots, rows, k0, o.estimate_friction);
   Estimate e;

@@ -160,6 +160,48 @@ TEST(Identify, LeavesOutHeldLimitedFaultedAndMissingCycles) {
   EXPECT_GT(r.excluded.faulted, 0u);
 }
 
+TEST(Identify, LeavesOutLateCyclesAndTheCommandBeforeAMissingOne) {
+  // Late cycles (CycleSample::late) with their speed spoilt, and records missing (a skipped
+  // slot: the drive held its target, so the plant saw the command before it twice).
+  TruePlant p;
+  std::vector<double> u = prbs(600, 0.0, 2.0, 21);
+  for (std::size_t m : {200u, 400u}) u[m] = u[m - 1];
+  auto s = run_plant(p, u, 100.0);
+  for (std::size_t l : {100u, 300u, 500u}) {
+    s[l].late = true;
+    s[l].speed_radps += 0.05;
+  }
+  s.erase(s.begin() + 400);
+  s.erase(s.begin() + 200);
+  IdentifyOptions o;
+  o.estimate_friction = false;
+  const Result r = identify(s, o);
+  expect_exact(r, p);
+  // Common rows: each late cycle and each missing one takes the rows from one before it to
+  // k0_max + 1 after it (11 with k0 up to 8).
+  EXPECT_EQ(r.excluded.late + r.excluded.gaps, 5u * 11u);
+  // The winner's (k0 = 3): a late cycle 4 rows (its speed's two, its command's two), a missing
+  // one 5 (the same 4, and the row with the command before it as its only such tap).
+  const std::size_t candidates = 600 - static_cast<std::size_t>(p.k0) - 2;
+  EXPECT_EQ(r.estimate->cycles, candidates - 3 * 4 - 2 * 5);
+}
+
+TEST(Identify, RefusesWhenTheWinnerHasTooFewRows) {
+  // A late cycle every 25 (9 of them): each takes 4 of the winner's 245 rows and 11 of the 240
+  // common ones. The winner keeps 209, fewer than min_rows = 220 here; 141 common ones are enough
+  // for the k0 choice (min_common_rows: 110).
+  auto s = run_plant({}, prbs(250, 0.0, 2.0, 22), 100.0);
+  for (std::size_t l = 20; l <= 220; l += 25) s[l].late = true;
+  IdentifyOptions o;
+  o.min_rows = 220;
+  o.estimate_friction = false;
+  const Result r = identify(s, o);
+  EXPECT_EQ(r.refusal, Refusal::kGaps);
+  EXPECT_THAT(r.reason, HasSubstr("rows usable for k0 = 3, at least 220 needed"));
+  EXPECT_THAT(r.reason, HasSubstr("209 of 245 rows usable for k0 = 3"));
+  EXPECT_THAT(r.reason, HasSubstr("late 36"));
+}
+
 TEST(Identify, DelayOnAnIntegerIsOnePlantInTwoForms) {
   // lambda0 = 0: (3, 0) and (2, 1) are the same plant and fit alike; the answer is (3, ~0).
   TruePlant p;

@@ -217,20 +217,27 @@ TEST(RecursiveIdentify, LeavesOutHeldLimitedFaultedAndMissingCycles) {
     auto s = clean;
     s[500].limited = true;
     s[500].command_nm = 400.0;
-    EXPECT_EQ(run(o, s).rows, all - taps);
+    EXPECT_EQ(run(o, s).common_rows, all - taps);
+    EXPECT_EQ(run(o, s).rows, all - 2);  // the winner's: the two rows with it as a tap
   }
   {
     // One faulted cycle: every row whose cycles include it.
     auto s = clean;
     s[500].faulted = true;
     s[500].speed_radps = 0.0;
-    EXPECT_EQ(run(o, s).rows, all - window);
+    EXPECT_EQ(run(o, s).common_rows, all - window);
+    EXPECT_EQ(run(o, s).rows, all - static_cast<std::size_t>(p.delay.k0) - 3);  // k0 + 3 rows
   }
   {
     // One cycle missing: every row that would span it.
     auto s = clean;
     s.erase(s.begin() + 500);
-    EXPECT_EQ(run(o, s).rows, all - window);
+    // Every candidate's: the window; the winner's: the two increments touching it, the two rows
+    // with it as a tap and the row with the command before it (actuated at a late SYNC) as one.
+    EXPECT_EQ(run(o, s).common_rows, all - window);
+    EXPECT_EQ(run(o, s).rows, all - 5);
+    EXPECT_EQ(run(o, s).excluded.gaps, 4u);
+    EXPECT_EQ(run(o, s).excluded.late, 1u);
   }
   // All of them, as in the batch test, against the count here and the batch's common rows.
   auto s = clean;
@@ -252,8 +259,9 @@ TEST(RecursiveIdentify, LeavesOutHeldLimitedFaultedAndMissingCycles) {
   // A cycle off the grid (a late record, half a period): a break too.
   s[1000].time_s += 0.5 * kPeriod;
   const RecursiveEstimate r = run(o, s);
-  EXPECT_EQ(r.rows, count_rows(s, o.k0_min, o.k0_max));
-  EXPECT_LT(r.rows, all - 90);
+  EXPECT_EQ(r.common_rows, count_rows(s, o.k0_min, o.k0_max));
+  EXPECT_LT(r.common_rows, all - 90);
+  EXPECT_GT(r.rows, r.common_rows);  // the winner's own: only the rows each cycle touches for it
   expect_truth(r, p, 1e-7);
   // The batch refuses the off-grid cycle; without it, the same common rows.
   s[1000].time_s -= 0.5 * kPeriod;
@@ -261,8 +269,116 @@ TEST(RecursiveIdentify, LeavesOutHeldLimitedFaultedAndMissingCycles) {
   bo.period_s = kPeriod;
   const Result b = identify(s, bo);
   ASSERT_TRUE(b.ok()) << b.reason;
-  EXPECT_EQ(run(o, s).rows, b.estimate->common_rows);
-  EXPECT_EQ(run(o, s).rows, count_rows(s, o.k0_min, o.k0_max));
+  EXPECT_EQ(run(o, s).common_rows, b.estimate->common_rows);
+  EXPECT_EQ(run(o, s).common_rows, count_rows(s, o.k0_min, o.k0_max));
+}
+
+// A loaded machine's window, as seen on the real pair (the VM scene e2e_identify_vm under a CPU
+// hog per core): the controller's timer skips a slot after an overrun (no SYNC: the drive holds
+// its target, the record's time jumps 2 T), and some cycles are late (their SYNC went out, or was
+// handled, delta late: the speed sampled delta late, the command actuated delta late). The plant
+// here does exactly that, in closed form; the late cycles are marked (CycleSample::late).
+struct LoadedWindow {
+  std::vector<CycleSample> samples;
+  std::vector<std::size_t> skipped, late;  // slots on the period grid
+};
+
+LoadedWindow loaded_window(const TruePlant& p, const std::vector<double>& u0,
+                           const std::vector<std::size_t>& skipped,
+                           const std::vector<std::size_t>& late, double delta_s, double sigma,
+                           std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<double> u = u0;
+  for (std::size_t s : skipped) u[s] = u[s - 1];  // no cycle: the drive holds its target
+  std::vector<double> shift(u.size(), 0.0);       // of each command's switch, in periods
+  for (std::size_t l : late) shift[l] = delta_s / kPeriod;
+  const double j = p.inertia;
+  const int k0 = p.delay.k0;
+  auto cmd = [&](std::ptrdiff_t i) { return i < 0 ? 0.0 : u[static_cast<std::size_t>(i)]; };
+  LoadedWindow w;
+  w.skipped = skipped;
+  w.late = late;
+  double speed = 100.0;
+  for (std::size_t k = 0; k < u.size(); ++k) {
+    const auto kk = static_cast<std::ptrdiff_t>(k);
+    const double u1 = cmd(kk - k0 - 1), u0k = cmd(kk - k0);
+    const double lam = p.delay.lambda + (kk - k0 >= 0 ? shift[k - k0] : 0.0);
+    const bool is_late = std::find(late.begin(), late.end(), k) != late.end();
+    if (std::find(skipped.begin(), skipped.end(), k) == skipped.end()) {
+      CycleSample c;
+      c.time_s = static_cast<double>(k) * kPeriod;
+      // Sampled delta late: the torque in effect then is u_{k-k0-1} (delta < lambda T).
+      c.speed_radps = speed + (is_late ? delta_s * u1 / j : 0.0);
+      c.command_nm = u[k];
+      c.late = is_late;
+      w.samples.push_back(c);
+    }
+    speed += kPeriod / j * (lam * u1 + (1.0 - lam) * u0k);
+    if (sigma > 0.0) speed += sigma * noise(rng);
+  }
+  return w;
+}
+
+TEST(RecursiveIdentify, LeavesOutOnlyTheRowsThatMissedAndLateCyclesTouch) {
+  // The scene's window: 10 s of a 2 N m PRBS (250 cycles, 240 rows with k0 up to 8), 4 overruns
+  // (the scene's count) and 3 late cycles of 11 ms.
+  TruePlant p;  // (3, 0.7), J_s 0.8
+  const std::vector<std::size_t> skipped = {40, 95, 150, 205}, late = {60, 120, 180};
+  const LoadedWindow w = loaded_window(p, prbs(250, 0.0, 2.0, 81), skipped, late, 0.011, 2e-4, 8);
+  RecursiveOptions o;
+  const RecursiveEstimate r = run(o, w.samples);
+  // The winner's (d = 3) rows, in closed form: a skipped slot s, absent, takes the increments
+  // into and out of it (rows s - 1, s: gaps) and the rows with it as a tap (s + 3, s + 4: gaps);
+  // the command before it, u_{s-1}, actuated at a SYNC that came late, the row with it as the
+  // only such tap (s + 2: late). A late cycle l: rows l - 1, l (its speed) and l + 3, l + 4 (its
+  // command): late.
+  const std::size_t all = 250 - static_cast<std::size_t>(o.k0_max) - 2;
+  ASSERT_TRUE(r.valid);
+  EXPECT_EQ(r.k0, 3);
+  EXPECT_EQ(r.excluded.gaps, 4 * skipped.size());
+  EXPECT_EQ(r.excluded.late, 1 * skipped.size() + 4 * late.size());
+  EXPECT_EQ(r.excluded.total(), r.excluded.gaps + r.excluded.late);
+  EXPECT_EQ(r.rows, all - r.excluded.total());
+  EXPECT_EQ(r.rows, 240u - 20u - 12u);
+  // Every candidate's common rows: a skipped slot s takes rows s - 1 .. s + 9 (its speed, and
+  // its and u_{s-1}'s taps for k0 = 1 .. 8), a late cycle l rows l - 1 .. l + 9.
+  EXPECT_EQ(r.common_rows, all - 11 * skipped.size() - 11 * late.size());
+  // The plant within its intervals (noise only: the touched rows are out).
+  EXPECT_LE(std::abs(r.lambda - p.delay.lambda), r.lambda_half_width);
+  EXPECT_LE(std::abs(r.inertia_kgm2 - p.inertia), r.inertia_half_width);
+  EXPECT_LT(r.lambda_half_width, 0.05);
+  EXPECT_LT(r.inertia_half_width, 0.05 * r.inertia_kgm2);
+
+  // The same without the noise: exact (the touched rows would not be).
+  const LoadedWindow exact =
+      loaded_window(p, prbs(250, 0.0, 2.0, 81), skipped, late, 0.011, 0.0, 8);
+  const RecursiveEstimate x = run(o, exact.samples);
+  ASSERT_TRUE(x.valid);
+  EXPECT_NEAR(x.lambda, p.delay.lambda, 1e-7);
+  EXPECT_NEAR(x.inertia_kgm2 / p.inertia, 1.0, 1e-7);
+  // Unmarked, the late cycles spoil it: the marks are what keeps it exact.
+  std::vector<CycleSample> unmarked = exact.samples;
+  for (CycleSample& c : unmarked) c.late = false;
+  const RecursiveEstimate u = run(o, unmarked);
+  EXPECT_GT(u.residual_rms, 1e-4);  // the 11 ms's error in the rows they touch
+  EXPECT_LT(x.residual_rms, 1e-9);
+  EXPECT_GT(std::abs(u.lambda - p.delay.lambda), 1e-4);
+
+  // The batch estimate on the same window: the same winner's rows and common rows, the same
+  // exclusions, the plant exactly.
+  IdentifyOptions bo;
+  bo.period_s = kPeriod;
+  bo.estimate_friction = false;
+  const Result b = identify(exact.samples, bo);
+  ASSERT_TRUE(b.ok()) << b.reason;
+  EXPECT_EQ(b.estimate->k0, 3);
+  EXPECT_NEAR(b.estimate->lambda, p.delay.lambda, 1e-7);
+  EXPECT_NEAR(b.estimate->inertia_kgm2 / p.inertia, 1.0, 1e-7);
+  EXPECT_EQ(b.estimate->common_rows, x.common_rows);
+  // The batch's refit starts k0_max - k0 rows earlier (it needs no taps beyond k0's).
+  EXPECT_EQ(b.estimate->cycles, x.rows + static_cast<std::size_t>(o.k0_max - 3));
+  EXPECT_EQ(b.excluded.total(), 11 * skipped.size() + 11 * late.size());
 }
 
 TEST(RecursiveIdentify, ForgettingFollowsADelayChange) {

@@ -36,6 +36,10 @@
 // the master's fault reset (request_fault_reset) for each commanded drive: nothing else leaves a
 // drive's fault.
 //
+// Timing: the drive motor's TPDO's arrival against the cycle's time goes to the core
+// (ControllerCore::cycle_timing) before its step: a cycle whose SYNC went out late, or which the
+// drives handled late, is marked off its time for the identification.
+//
 // The feedback: speed from the drive motor's velocity actual; applied torque drive - generator
 // (their 0x6077); the generator's torque for Delta T when it is measured; status: enabled when
 // the drive motor is in Operation enabled, fault when any node's statusword says so, refused
@@ -144,7 +148,8 @@ class ControllerNode {
   std::size_t event_count_ = 0;
   std::uint32_t events_dropped_ = 0;
   bool fresh_ = false;
-  bool run_started_ = false;  // the first cycle with the master ready is behind
+  bool run_started_ = false;      // the first cycle with the master ready is behind
+  std::int64_t feedback_ns_ = 0;  // the drive motor's TPDO of this cycle: when it came
   model::FeedbackMsg fb_;
   model::CommandMsg cmd_;
   ControllerNodeStats stats_;

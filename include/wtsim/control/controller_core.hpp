@@ -12,6 +12,9 @@
 // With the linear test input (torque_sine) Delta T = offset + A sin(2 pi f t) and no turbine.
 // Real-time safe after construction.
 
+#include <array>
+#include <cstddef>
+
 #include "wtsim/control/excitation.hpp"
 #include "wtsim/control/protection.hpp"
 #include "wtsim/control/self_tuning.hpp"
@@ -48,6 +51,7 @@ inline constexpr std::uint8_t kRecordLimited = 0x02;       // torque or rate lim
 inline constexpr std::uint8_t kRecordFaulted = 0x04;       // latched fault: ramping or stopped
 inline constexpr std::uint8_t kRecordExcited = 0x08;       // the excitation's window
 inline constexpr std::uint8_t kRecordRedesigned = 0x10;    // the loop was redesigned this cycle
+inline constexpr std::uint8_t kRecordLate = 0x20;          // sampled off its time (cycle_timing)
 
 // One cycle's telemetry, the same columns offline and in real time.
 struct ControlRecord {
@@ -88,6 +92,18 @@ class ControllerCore {
   // good one is held). The command is what goes on the bus.
   model::CommandMsg step(const model::FeedbackMsg& fb, bool fresh, double t,
                          ControlRecord& rec) noexcept;
+  // Real-time safe. Before step(): when the drives sampled this cycle (their feedback's arrival
+  // will do), in seconds from the cycle's time t plus any constant offset (the owner's clock's).
+  // The reference is the median of the last kTimingWindow cycles' (since reset()): what is usual
+  // on this machine, a constant offset that cancels out of every increment. A cycle sampled more
+  // than a quarter period off it (the identification's tolerance for a record's time on the
+  // period grid) is off its time: a late SYNC (the controller woke late) or one the drives
+  // handled late, so that they sampled omega_k, and will actuate u_k, that far off the slot;
+  // measured on the loaded VM, such cycles are where the drives' reported torque is not the
+  // command k0 + 1 cycles before. Its record says so (kRecordLate), and the identification uses
+  // neither its speed nor its command (ident::CycleSample::late). Not called: on time.
+  void cycle_timing(double sampled_s) noexcept;
+  static constexpr std::size_t kTimingWindow = 64;
   // Real-time safe. Latches a fault (the core's own checks, and from outside: the harness's
   // overruns, a stop); the first cause is kept.
   void raise_fault(FaultCause cause, double t) noexcept { protection_.raise(cause, t); }
@@ -121,6 +137,10 @@ class ControllerCore {
   double offset_ = 0.0;  // the bumpless transfer's, ramping to zero
   double offset_step_ = 0.0;
   bool reset_pending_ = false;
+  std::array<double, kTimingWindow> timing_{};  // cycle_timing's last, a ring
+  std::size_t timing_count_ = 0, timing_next_ = 0;
+  bool late_ = false;  // this cycle's
+  double late_tolerance_s_;
 };
 
 }  // namespace wtsim::control

@@ -58,13 +58,23 @@
 // increments touching it go), the commands u_{k-d} and u_{k-d-1} not limited (the drive may clip
 // too) and no latched fault anywhere in k-d-1 .. k+1 (the fault ramp and the drives' own
 // reactions are not the commands). A command sent while the feedback was held is a valid
-// regressor: it was sent and applied as recorded.
+// regressor: it was sent and applied as recorded. Timing (what corrupts a window on a loaded
+// machine): a cycle marked late (CycleSample::late: the drives sampled its speed, and so will
+// actuate its command, off its instant: the controller's SYNC went out late, or the drives
+// handled it late) is used neither as a speed (the two increments touching it go) nor as a tap
+// (u_{k-d}, u_{k-d-1}); and the cycle before a missing one, whose command a drive latches at the
+// next SYNC (one that came late when the controller's timer skipped a slot after an overrun), is
+// not used as a tap. Such a cycle costs the winner four rows or fewer. Each candidate's fit in
+// the bank is on the common rows, so the k0 choice compares; the winner's final fit is on every
+// row it can use, so a few such cycles cost it only the rows they touch.
 //
 // Refusals, numerically:
 //   too short:      fewer than min_rows + k0_max + 2 cycles in the record
-//   gaps / saturated / faulted:  fewer than min_rows usable rows (common to the candidates); the
-//                   reason is the largest cause (missing cycles and held feedback are gaps,
-//                   limited commands saturation, latched faults faulted)
+//   gaps / saturated / faulted:  fewer than min_common_rows(min_rows) rows common to the
+//                   candidates (for the k0 choice), or fewer than min_rows usable rows for the
+//                   winner (its final fit); the reason is the largest cause (missing cycles, held
+//                   feedback and late cycles are gaps, limited commands saturation, latched
+//                   faults faulted)
 //   no excitation:  the command constant over the usable rows; the speed constant (nothing
 //                   reached the shaft); the centred lags u_{k-k0_min} .. u_{k-k0_max-1} with
 //                   unit-norm columns of condition number above max_condition (a command too
@@ -119,6 +129,9 @@ struct CycleSample {
   // The net torque in effect at t_k as the drives report it (drive - generator), NaN when the
   // record has none: a check that the commands are what the drive applies (see above).
   double applied_nm = std::numeric_limits<double>::quiet_NaN();
+  // The cycle off its time: the drives sampled omega_k (and so actuate u_k) off the period grid,
+  // by more than the controller's tolerance (ControllerCore::cycle_timing).
+  bool late = false;
 };
 
 // How the coefficients' covariance is estimated (see above).
@@ -167,6 +180,8 @@ struct Exclusions {
   std::size_t faulted = 0;  // a latched fault
   std::size_t limited = 0;  // a limited command
   std::size_t held = 0;     // held feedback
+  std::size_t late = 0;     // a cycle off its time: a late sample or actuation (CycleSample::late)
+  std::size_t total() const noexcept { return gaps + faulted + limited + held + late; }
 };
 
 struct Estimate {
@@ -215,6 +230,13 @@ struct Result {
 };
 
 Result identify(std::span<const CycleSample> samples, const IdentifyOptions& options = {});
+
+// The rows common to every k0 candidate an estimate needs for its k0 choice (the batch's and the
+// recursive estimate's): half of min_rows, at least 21 (the recursive one leaves the a-priori
+// residuals of the first 20 out).
+constexpr std::size_t min_common_rows(std::size_t min_rows) noexcept {
+  return min_rows / 2 > 21 ? min_rows / 2 : 21;
+}
 
 // The period of a record: the median of its time steps (0 with fewer than 2 samples).
 double median_period(std::span<const CycleSample> samples);

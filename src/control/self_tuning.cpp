@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -15,6 +16,28 @@ std::string_view to_string(DesignMode m) {
       return "identified";
     case DesignMode::kTracking:
       return "tracking";
+  }
+  return "?";
+}
+
+std::string_view to_string(TuningRefusal r) {
+  switch (r) {
+    case TuningRefusal::kNone:
+      return "none";
+    case TuningRefusal::kTooFewRows:
+      return "too_few_rows";
+    case TuningRefusal::kNotAPlant:
+      return "not_a_plant";
+    case TuningRefusal::kK0NotDetermined:
+      return "k0_not_determined";
+    case TuningRefusal::kLambdaWide:
+      return "lambda_wide";
+    case TuningRefusal::kInertiaWide:
+      return "inertia_wide";
+    case TuningRefusal::kDesignRefused:
+      return "design_refused";
+    case TuningRefusal::kSwitchFailed:
+      return "switch_failed";
   }
   return "?";
 }
@@ -92,10 +115,84 @@ void SelfTuning::reset() noexcept {
   stats_ = SelfTuningStats{};
 }
 
-bool SelfTuning::determined(const ident::RecursiveEstimate& e) const noexcept {
-  return e.valid && e.k0_log_likelihood_ratio >= c_.min_k0_log_likelihood_ratio &&
-         e.lambda_half_width <= c_.max_lambda_half_width &&
-         e.inertia_half_width <= c_.max_inertia_rel_half_width * e.inertia_kgm2;
+TuningRefusal SelfTuning::refusal(const ident::RecursiveEstimate& e) const noexcept {
+  if (!e.valid) return e.enough_rows ? TuningRefusal::kNotAPlant : TuningRefusal::kTooFewRows;
+  if (!(e.k0_log_likelihood_ratio >= c_.min_k0_log_likelihood_ratio)) {
+    return TuningRefusal::kK0NotDetermined;
+  }
+  if (!(e.lambda_half_width <= c_.max_lambda_half_width)) return TuningRefusal::kLambdaWide;
+  if (!(e.inertia_half_width <= c_.max_inertia_rel_half_width * e.inertia_kgm2)) {
+    return TuningRefusal::kInertiaWide;
+  }
+  return TuningRefusal::kNone;
+}
+
+namespace {
+
+std::string num(double v, int digits = 3) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+}  // namespace
+
+std::string SelfTuning::refusal_text(TuningRefusal r, const ident::RecursiveEstimate& e) const {
+  const auto n = [](std::uint64_t v) { return std::to_string(v); };
+  const std::string of = "k0 = " + std::to_string(e.k0) + ", lambda " + num(e.lambda) + ", J_s " +
+                         num(e.inertia_kgm2) + " kg m^2";
+  switch (r) {
+    case TuningRefusal::kNone:
+      return "";
+    case TuningRefusal::kTooFewRows: {
+      const ident::Exclusions& x = e.excluded;
+      const std::uint64_t common = ident::min_common_rows(c_.min_rows);
+      std::string t = "too few rows: " + n(e.rows) + " of " + n(e.rows_needed) +
+                      " (rows left out: " + n(x.total()) + ": missing cycles " + n(x.gaps) +
+                      ", faulted " + n(x.faulted) + ", limited " + n(x.limited) +
+                      ", held feedback " + n(x.held) + ", late " + n(x.late) + ")";
+      if (e.common_rows < common) {
+        t += "; rows common to every k0 candidate, for the k0 choice: " + n(e.common_rows) +
+             " of " + n(common);
+      }
+      return t;
+    }
+    case TuningRefusal::kNotAPlant:
+      return "the estimate is not a plant: the coefficients for k0 = " + std::to_string(e.k0) +
+             " give no positive inertia and delay (the data do not follow eq. 5)";
+    case TuningRefusal::kK0NotDetermined:
+      return "k0 not determined: log-likelihood ratio " + num(e.k0_log_likelihood_ratio) + " < " +
+             num(c_.min_k0_log_likelihood_ratio) + " (the next best k0's residual RMS " +
+             num(e.k0_margin, 4) + " times the winner's, over " + num(e.effective_rows, 4) +
+             " rows; " + of + ")";
+    case TuningRefusal::kLambdaWide:
+      return "lambda half-width " + num(e.lambda_half_width) + " > " +
+             num(c_.max_lambda_half_width) + " (" + of + ")";
+    case TuningRefusal::kInertiaWide:
+      return "J_s half-width " +
+             num(e.inertia_kgm2 > 0.0 ? 100.0 * e.inertia_half_width / e.inertia_kgm2 : 0.0, 2) +
+             " % > " + num(100.0 * c_.max_inertia_rel_half_width) + " % (" + of + ")";
+    case TuningRefusal::kDesignRefused: {
+      model::CompensationDesign d;
+      const bool made = e.inertia_kgm2 > 0.0 && e.valid;
+      if (made) d = candidate_design(e);
+      model::DesignViolation v{};
+      if (!made) return "the design it gives is refused: J_s " + num(e.inertia_kgm2) + " kg m^2";
+      if (d.multiple < 1.0) {
+        return "the design it gives is refused: multiple " + num(d.multiple) +
+               " < 1 (the turbine's J_t " + num(target_inertia_) + " kg m^2 over J_s " +
+               num(e.inertia_kgm2) + " kg m^2: a bench heavier than the turbine)";
+      }
+      if (!model::check(d, &v)) {
+        return std::string("the design it gives is refused: ") + v.name + " " + num(v.value) +
+               ", expected " + v.expected;
+      }
+      return "the design it gives is refused (" + of + ")";
+    }
+    case TuningRefusal::kSwitchFailed:
+      return "the switch failed: the strategy could not be redesigned to " + of;
+  }
+  return "";
 }
 
 bool SelfTuning::outside(const ident::RecursiveEstimate& e,
@@ -111,6 +208,14 @@ bool SelfTuning::outside(const ident::RecursiveEstimate& e,
 bool SelfTuning::design_from(const ident::RecursiveEstimate& e,
                              model::CompensationDesign& out) const noexcept {
   if (!e.valid || !(e.inertia_kgm2 > 0.0)) return false;
+  const model::CompensationDesign d = candidate_design(e);
+  if (d.multiple < 1.0 || !model::check(d)) return false;
+  out = d;
+  return true;
+}
+
+model::CompensationDesign SelfTuning::candidate_design(
+    const ident::RecursiveEstimate& e) const noexcept {
   model::CompensationDesign d = configured_;
   // The delay in the form the design takes, lambda0 in [0, 1).
   double k0 = e.k0, lambda = e.lambda;
@@ -127,9 +232,7 @@ bool SelfTuning::design_from(const ident::RecursiveEstimate& e,
   d.delay_fraction = lambda;
   d.shaft_inertia_kgm2 = e.inertia_kgm2;
   d.multiple = target_inertia_ / e.inertia_kgm2;
-  if (d.multiple < 1.0 || !model::check(d)) return false;
-  out = d;
-  return true;
+  return d;
 }
 
 const model::CompensationDesign* SelfTuning::due(double t) noexcept {
@@ -142,11 +245,19 @@ const model::CompensationDesign* SelfTuning::due(double t) noexcept {
     if (c_.mode == DesignMode::kIdentified) {
       stats_.identification_done = true;
       stats_.identification = estimator_.estimate();
-      stats_.identification_applied =
-          determined(stats_.identification) && design_from(stats_.identification, next_);
+      stats_.identification_refusal = refusal(stats_.identification);
+      if (stats_.identification_refusal == TuningRefusal::kNone &&
+          !design_from(stats_.identification, next_)) {
+        stats_.identification_refusal = TuningRefusal::kDesignRefused;
+      }
+      stats_.identification_applied = stats_.identification_refusal == TuningRefusal::kNone;
       if (!stats_.identification_applied) next_ = configured_;
     } else if (c_.mode == DesignMode::kTracking) {
-      if (!(determined(stats_.last) && design_from(stats_.last, next_))) next_ = configured_;
+      stats_.last_refusal = refusal(stats_.last);
+      if (stats_.last_refusal == TuningRefusal::kNone && !design_from(stats_.last, next_)) {
+        stats_.last_refusal = TuningRefusal::kDesignRefused;
+      }
+      if (stats_.last_refusal != TuningRefusal::kNone) next_ = configured_;
     }
     pending_ = !(next_ == current_);
     return pending_ ? &next_ : nullptr;
@@ -157,8 +268,10 @@ const model::CompensationDesign* SelfTuning::due(double t) noexcept {
       return nullptr;
     case DesignMode::kTracking:
       if (t - last_switch_s_ < c_.min_interval_s) return nullptr;
-      pending_ = determined(stats_.last) && outside(stats_.last, current_) &&
-                 design_from(stats_.last, next_);
+      stats_.last_refusal = refusal(stats_.last);
+      if (stats_.last_refusal != TuningRefusal::kNone || !outside(stats_.last, current_)) break;
+      pending_ = design_from(stats_.last, next_);
+      if (!pending_) stats_.last_refusal = TuningRefusal::kDesignRefused;
       break;
   }
   return pending_ ? &next_ : nullptr;
@@ -169,7 +282,12 @@ void SelfTuning::switched(double t, bool applied) noexcept {
   pending_ = false;
   last_switch_s_ = t;  // a failed switch is not retried at once either
   if (!applied) {
-    if (c_.mode == DesignMode::kIdentified) stats_.identification_applied = false;
+    if (c_.mode == DesignMode::kIdentified) {
+      stats_.identification_applied = false;
+      stats_.identification_refusal = TuningRefusal::kSwitchFailed;
+    } else {
+      stats_.last_refusal = TuningRefusal::kSwitchFailed;
+    }
     return;
   }
   current_ = next_;

@@ -161,6 +161,9 @@ json estimate_json(const std::optional<EstimateRecord>& e) {
   return {{"source", e->source},
           {"determined", e->determined},
           {"refusal", e->refusal},
+          {"reason", e->reason},
+          {"rows", e->rows},
+          {"rows_left_out", e->rows_left_out},
           {"k0", e->k0},
           {"lambda", e->lambda},
           {"inertia_kgm2", e->inertia_kgm2},
@@ -174,6 +177,9 @@ std::optional<EstimateRecord> estimate_from_json(const json& j) {
   e.source = j.at("source").get<std::string>();
   e.determined = j.at("determined").get<bool>();
   e.refusal = j.at("refusal").get<std::string>();
+  e.reason = j.value("reason", std::string());  // absent in records from before it
+  e.rows = j.value("rows", std::uint64_t{0});
+  e.rows_left_out = j.value("rows_left_out", std::uint64_t{0});
   e.k0 = j.at("k0").get<int>();
   e.lambda = j.at("lambda").get<double>();
   e.inertia_kgm2 = j.at("inertia_kgm2").get<double>();

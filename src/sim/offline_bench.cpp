@@ -511,12 +511,22 @@ std::optional<Tuning> tuning_record(const control::ControllerCore& core,
     t.redesigned_at_s.push_back(ss.log[i].time_s);
   }
   if (cc.tuning.mode != control::DesignMode::kConfigured) {
-    const ident::RecursiveEstimate& e =
-        cc.tuning.mode == control::DesignMode::kIdentified ? ss.identification : ss.last;
+    const bool identified = cc.tuning.mode == control::DesignMode::kIdentified;
+    const ident::RecursiveEstimate& e = identified ? ss.identification : ss.last;
+    // identified: why the window's estimate was not applied (none before the window's end);
+    // tracking: why its latest was not, the estimate not determined also between decisions.
+    control::TuningRefusal why = identified ? ss.identification_refusal : ss.last_refusal;
+    if (!identified && why == control::TuningRefusal::kNone) why = st.refusal(e);
     EstimateRecord& r = t.estimate.emplace();
     r.source = "recursive";
     r.determined = st.determined(e);
-    r.refusal = e.valid ? (r.determined ? "none" : "not_determined") : "too_short";
+    r.refusal = std::string(control::to_string(why));
+    r.reason = st.refusal_text(why, e);
+    if (identified && !ss.identification_done) {
+      r.reason = "the run ended before the identification window's end";
+    }
+    r.rows = e.rows;
+    r.rows_left_out = e.excluded.total();
     r.k0 = e.k0;
     r.lambda = e.lambda;
     r.inertia_kgm2 = e.inertia_kgm2;
@@ -530,8 +540,11 @@ std::optional<Tuning> tuning_record(const control::ControllerCore& core,
     r.source = "batch";
     r.determined = b.ok();
     r.refusal = std::string(ident::to_string(b.refusal));
+    r.reason = b.reason;
+    r.rows_left_out = b.excluded.total();
     if (b.estimate) {
       const ident::Estimate& e = *b.estimate;
+      r.rows = e.cycles;
       r.k0 = e.k0;
       r.lambda = e.lambda;
       r.inertia_kgm2 = e.inertia_kgm2;

@@ -84,13 +84,22 @@ def main(out):
     rc = (s2 / "controller.rc").read_text().strip() if (s2 / "controller.rc").exists() else "?"
     check(rc == "0", f"scene 2: the identified run exited 0 (got {rc})")
     summary = load(s2 / "controller.json")
+    emu2 = load(s2 / "emulator.json") or {}
     if summary:
         t = summary.get("tuning") or {}
         used = t.get("used") or {}
         est = t.get("estimate") or {}
+        batch = t.get("identification") or {}
         print(f"     scene 2: mode {t.get('mode')}, redesigns {t.get('redesigns')} at "
               f"{t.get('redesigned_at_s')}, used {used}, estimate k0 {est.get('k0')} "
-              f"lambda {est.get('lambda')} J_s {est.get('inertia_kgm2')}")
+              f"lambda {est.get('lambda')} J_s {est.get('inertia_kgm2')} "
+              f"(+- {est.get('inertia_half_width')}), rows {est.get('rows')}, left out "
+              f"{est.get('rows_left_out')}; overruns {summary.get('overruns')}, feedback late "
+              f"{summary.get('feedback_late')}, missing {summary.get('feedback_missing')}, "
+              f"emulator commands late {emu2.get('commands_late')}")
+        for name, e in (("the loop's estimate", est), ("the batch estimate", batch)):
+            if e.get("refusal", "none") != "none":
+                print(f"     scene 2: {name} refused ({e.get('refusal')}): {e.get('reason')}")
         check(t.get("mode") == "identified", "scene 2: the summary records the identified mode")
         check(t.get("redesigns") == 1, "scene 2: one redesign")
         at = (t.get("redesigned_at_s") or [None])[0]

@@ -73,6 +73,67 @@ TEST(SelfTuningRules, DeterminedAtItsBoundaries) {
   EXPECT_FALSE(st.determined(e));
 }
 
+// A refusal names the criterion that failed first, and its text gives the figures against the
+// thresholds.
+TEST(SelfTuningRules, RefusalNamesTheCriterionWithItsFigures) {
+  SelfTuningConfig c;
+  c.mode = DesignMode::kTracking;
+  c.min_k0_log_likelihood_ratio = 6.0;
+  const SelfTuning st(c, {}, table1());
+  const ident::RecursiveEstimate ok = estimate(3, 0.7, 0.8);
+  EXPECT_EQ(st.refusal(ok), TuningRefusal::kNone);
+  EXPECT_EQ(st.refusal_text(TuningRefusal::kNone, ok), "");
+
+  ident::RecursiveEstimate e = ok;
+  e.valid = false;
+  e.plant = true;
+  e.rows = 180;
+  e.rows_needed = 200;
+  e.excluded.gaps = 33;
+  e.excluded.late = 11;
+  EXPECT_EQ(st.refusal(e), TuningRefusal::kTooFewRows);
+  EXPECT_THAT(st.refusal_text(st.refusal(e), e),
+              HasSubstr("too few rows: 180 of 200 (rows left out: 44: missing cycles 33"));
+  EXPECT_THAT(st.refusal_text(st.refusal(e), e), HasSubstr("late 11"));
+  e.rows = 250;
+  e.enough_rows = true;
+  e.plant = false;
+  EXPECT_EQ(st.refusal(e), TuningRefusal::kNotAPlant);
+  EXPECT_THAT(st.refusal_text(st.refusal(e), e), HasSubstr("not a plant"));
+
+  e = ok;
+  e.k0_log_likelihood_ratio = 3.1;
+  e.lambda_half_width = 0.2;  // fails too, but k0 comes first
+  EXPECT_EQ(st.refusal(e), TuningRefusal::kK0NotDetermined);
+  EXPECT_THAT(st.refusal_text(st.refusal(e), e),
+              HasSubstr("k0 not determined: log-likelihood ratio 3.1 < 6"));
+
+  e = ok;
+  e.lambda_half_width = 0.061;
+  EXPECT_EQ(st.refusal(e), TuningRefusal::kLambdaWide);
+  EXPECT_THAT(st.refusal_text(st.refusal(e), e), HasSubstr("lambda half-width 0.061 > 0.05"));
+
+  e = ok;
+  e.inertia_half_width = 0.061 * e.inertia_kgm2;
+  EXPECT_EQ(st.refusal(e), TuningRefusal::kInertiaWide);
+  EXPECT_THAT(st.refusal_text(st.refusal(e), e), HasSubstr("J_s half-width 6.1 % > 5 %"));
+
+  // Determined, but the design it gives is not one: a bench heavier than the turbine (M < 1).
+  e = estimate(3, 0.7, 8.0);
+  EXPECT_EQ(st.refusal(e), TuningRefusal::kNone);
+  CompensationDesign out;
+  EXPECT_FALSE(st.design_from(e, out));
+  EXPECT_THAT(st.refusal_text(TuningRefusal::kDesignRefused, e),
+              HasSubstr("the design it gives is refused: multiple 0.9 < 1"));
+  EXPECT_THAT(st.refusal_text(TuningRefusal::kSwitchFailed, ok), HasSubstr("the switch failed"));
+  for (const TuningRefusal r :
+       {TuningRefusal::kNone, TuningRefusal::kTooFewRows, TuningRefusal::kNotAPlant,
+        TuningRefusal::kK0NotDetermined, TuningRefusal::kLambdaWide, TuningRefusal::kInertiaWide,
+        TuningRefusal::kDesignRefused, TuningRefusal::kSwitchFailed}) {
+    EXPECT_NE(to_string(r), "?");
+  }
+}
+
 TEST(SelfTuningRules, OutsideAtItsBoundaries) {
   SelfTuningConfig c;
   c.mode = DesignMode::kTracking;
@@ -458,6 +519,109 @@ TEST(SelfTuningLoop, IdentifiedKeepsTheConfiguredDesignWhenNotDetermined) {
                SelfTuning(c.tuning, c.excitation, c.design).determined(run.stats.identification));
   EXPECT_EQ(run.design, c.design);
   for (const Cycle& cy : run.cycles) ASSERT_NEAR(cy.rec.command_nm, 0.5, 1e-9);
+}
+
+// The loop on a loaded machine (what the VM scene e2e_identify_vm saw under a CPU hog per core:
+// 4 overruns in the 10 s window, and the estimate refused): the controller's timer skips a slot
+// now and then (no cycle: the drive holds its target), and some cycles are late by delta (their
+// SYNC went out late: the speed sampled, and the command actuated, delta late), which the core is
+// told (ControllerCore::cycle_timing). The plant here does exactly that.
+struct LoadedLoop {
+  std::vector<ControlRecord> records;
+  SelfTuningStats stats;
+  CompensationDesign design;
+};
+
+LoadedLoop run_loaded(const ControllerConfig& c, std::size_t n,
+                      const std::vector<std::size_t>& skip, const std::vector<std::size_t>& late,
+                      double delta_s) {
+  const int k0 = 3;
+  const double lambda = 0.7, j = 0.8;
+  ControllerCore core(c, nullptr, nullptr);
+  double speed = 50.0;
+  core.reset(0.0, speed);
+  std::vector<double> u(n, 0.0), shift(n, 0.0);  // commands by slot, their switch's lateness
+  auto has = [](const std::vector<std::size_t>& v, std::size_t k) {
+    return std::find(v.begin(), v.end(), k) != v.end();
+  };
+  auto cmd = [&](std::ptrdiff_t i) { return i < 0 ? 0.0 : u[static_cast<std::size_t>(i)]; };
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> noise(0.0, 2e-4);
+  LoadedLoop out;
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto kk = static_cast<std::ptrdiff_t>(k);
+    const double u1 = cmd(kk - k0 - 1);
+    if (has(skip, k)) {
+      u[k] = u[k - 1];  // the drive holds its target
+    } else {
+      const bool is_late = has(late, k);
+      model::FeedbackMsg fb;
+      fb.speed_radps = speed + (is_late ? delta_s * u1 / j : 0.0);
+      fb.applied_torque_nm = u1;
+      core.cycle_timing(is_late ? delta_s : 0.0);
+      ControlRecord rec;
+      core.step(fb, true, static_cast<double>(k) * kPeriod, rec);
+      out.records.push_back(rec);
+      u[k] = rec.command_nm;
+      if (is_late) shift[k] = delta_s / kPeriod;
+    }
+    const double lam = lambda + (kk >= k0 ? shift[k - k0] : 0.0);
+    speed += kPeriod / j * (lam * u1 + (1.0 - lam) * cmd(kk - k0)) + noise(rng);
+  }
+  out.stats = core.tuning().stats();
+  out.design = core.strategy().design();
+  return out;
+}
+
+TEST(SelfTuningLoop, IdentifiedRedesignsDespiteAFewOverrunsAndLateCycles) {
+  // The scene's window: 10 s from t = 0, a 2 N m PRBS, 4 overruns and 3 cycles 11 ms late (beyond
+  // the quarter period).
+  const ControllerConfig c = loop_config(DesignMode::kIdentified, 2.0, 0.0, 10.0);
+  const std::vector<std::size_t> skip = {40, 95, 150, 205}, late = {60, 120, 180};
+  const LoadedLoop run = run_loaded(c, 400, skip, late, 0.011);
+  std::size_t marked = 0;
+  for (const ControlRecord& r : run.records) marked += (r.flags & kRecordLate) != 0 ? 1 : 0;
+  EXPECT_EQ(marked, late.size());
+  const SelfTuningStats& st = run.stats;
+  ASSERT_TRUE(st.identification_done);
+  const ident::RecursiveEstimate& e = st.identification;
+  EXPECT_EQ(st.identification_refusal, TuningRefusal::kNone)
+      << SelfTuning(c.tuning, c.excitation, c.design).refusal_text(st.identification_refusal, e);
+  EXPECT_TRUE(st.identification_applied);
+  EXPECT_EQ(st.redesigns, 1u);
+  // The rows they touch, counted (k0 = 3: recursive_identify_test.cpp works them out): a skipped
+  // slot 4 gaps and 1 late, a late cycle 4 late; the rest of the 240 rows used.
+  EXPECT_EQ(e.excluded.gaps, 4 * skip.size());
+  EXPECT_EQ(e.excluded.late, skip.size() + 4 * late.size());
+  EXPECT_EQ(e.rows, 240u - e.excluded.total());
+  // The plant within its intervals, and the design from it.
+  EXPECT_EQ(e.k0, 3);
+  EXPECT_LE(std::abs(e.lambda - 0.7), e.lambda_half_width);
+  EXPECT_LE(std::abs(e.inertia_kgm2 - 0.8), e.inertia_half_width);
+  EXPECT_EQ(run.design.delay_cycles, 3);
+  EXPECT_NEAR(run.design.delay_fraction, 0.7, e.lambda_half_width);
+  EXPECT_NEAR(run.design.shaft_inertia_kgm2, 0.8, e.inertia_half_width);
+  EXPECT_NEAR(run.design.target_inertia_kgm2(), 7.2, 1e-9);
+}
+
+TEST(SelfTuningLoop, IdentifiedSaysWhyWhenTooManyCyclesAreMissed) {
+  // An overrun every 20 cycles (12 in the window): each costs the winner 5 of the 240 rows, and
+  // 180 are left, fewer than the 200 an estimate needs. The configured design is kept, and said.
+  const ControllerConfig c = loop_config(DesignMode::kIdentified, 2.0, 0.0, 10.0);
+  std::vector<std::size_t> skip;
+  for (std::size_t k = 15; k < 250; k += 20) skip.push_back(k);
+  ASSERT_EQ(skip.size(), 12u);
+  const LoadedLoop run = run_loaded(c, 300, skip, {}, 0.0);
+  const SelfTuningStats& st = run.stats;
+  ASSERT_TRUE(st.identification_done);
+  EXPECT_FALSE(st.identification_applied);
+  EXPECT_EQ(st.redesigns, 0u);
+  EXPECT_EQ(run.design, c.design);
+  EXPECT_EQ(st.identification_refusal, TuningRefusal::kTooFewRows);
+  const SelfTuning tuning(c.tuning, c.excitation, c.design);
+  EXPECT_EQ(tuning.refusal_text(st.identification_refusal, st.identification),
+            "too few rows: 180 of 200 (rows left out: 60: missing cycles 48, faulted 0, limited "
+            "0, held feedback 0, late 12)");
 }
 
 // Tracking: a redesign when the estimate is determined and the design outside its region, at

@@ -17,9 +17,14 @@
 // configured turbine's (J_t = M J_s as configured): the bench changes, the turbine it stands in
 // for does not. One with M < 1 (a bench heavier than the turbine) is not applied.
 //
-// Determined: the estimate valid, its k0 log-likelihood ratio at least min_k0_log_likelihood_ratio,
-// the lambda interval's half-width at most
-// max_lambda_half_width, J_s's at most max_inertia_rel_half_width of it.
+// Determined: the estimate valid (enough rows, a plant), its k0 log-likelihood ratio at least
+// min_k0_log_likelihood_ratio, the lambda interval's half-width at most max_lambda_half_width,
+// J_s's at most max_inertia_rel_half_width of it.
+//
+// A refusal is recorded, real-time safe, as the first criterion that failed (TuningRefusal, in
+// SelfTuningStats), and given as text after the run with the figures against the thresholds
+// (refusal_text): identified, when the window's estimate is not applied; tracking, when its latest
+// estimate is not determined, or is outside the region and gives no design, or the switch fails.
 // Outside the region: the delay (k0 + lambda0) off the estimate's by more than
 // max(lambda half-width, delay_tolerance_cycles), or J_s by more than
 // max(its half-width, inertia_tolerance J_s).
@@ -39,6 +44,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 
 #include "wtsim/control/excitation.hpp"
@@ -50,6 +56,21 @@ namespace wtsim::control {
 enum class DesignMode : std::uint8_t { kConfigured, kIdentified, kTracking };
 std::string_view to_string(DesignMode m);  // "configured", "identified", "tracking"
 std::optional<DesignMode> parse_design_mode(std::string_view name);
+
+// Why an estimate was not applied: the first criterion that failed, in this order.
+enum class TuningRefusal : std::uint8_t {
+  kNone,             // applied (tracking: nothing refused)
+  kTooFewRows,       // fewer rows than the estimate needs (RecursiveEstimate::rows_needed)
+  kNotAPlant,        // the winner's coefficients are not a plant (or their covariance not mapped)
+  kK0NotDetermined,  // k0's log-likelihood ratio below min_k0_log_likelihood_ratio
+  kLambdaWide,       // lambda's half-width above max_lambda_half_width
+  kInertiaWide,      // J_s's half-width above max_inertia_rel_half_width of it
+  kDesignRefused,    // the design it gives is not applicable (M < 1, or model::check refuses it)
+  kSwitchFailed,     // the strategy could not switch to it (Strategy::redesign)
+};
+// "none", "too_few_rows", "not_a_plant", "k0_not_determined", "lambda_wide", "inertia_wide",
+// "design_refused", "switch_failed".
+std::string_view to_string(TuningRefusal r);
 
 struct SelfTuningConfig {
   DesignMode mode = DesignMode::kConfigured;
@@ -83,8 +104,12 @@ struct SelfTuningStats {
   // identified: the estimate at the end of the phase, and whether it was applied.
   bool identification_done = false;
   bool identification_applied = false;
+  TuningRefusal identification_refusal = TuningRefusal::kNone;  // why not applied
   ident::RecursiveEstimate identification;
   ident::RecursiveEstimate last;  // tracking: the estimator's latest
+  // tracking: why its latest decision (at most once per min_interval_s) gave no redesign, when
+  // something was refused (kNone also when the design in effect lies within the region).
+  TuningRefusal last_refusal = TuningRefusal::kNone;
 };
 
 class SelfTuning {
@@ -106,12 +131,19 @@ class SelfTuning {
   // Real-time safe. The excitation's value for the cycle at t.
   double excitation(double t) noexcept { return excitation_.next(t); }
 
-  bool determined(const ident::RecursiveEstimate& e) const noexcept;
+  bool determined(const ident::RecursiveEstimate& e) const noexcept {
+    return refusal(e) == TuningRefusal::kNone;
+  }
+  // Real-time safe. The first determination criterion e fails (kNone: determined).
+  TuningRefusal refusal(const ident::RecursiveEstimate& e) const noexcept;
   bool outside(const ident::RecursiveEstimate& e,
                const model::CompensationDesign& d) const noexcept;
   // Real-time safe: the design for an estimate (see above); false when it is not applicable.
   bool design_from(const ident::RecursiveEstimate& e,
                    model::CompensationDesign& out) const noexcept;
+  // Not real-time (allocates): why e was not applied, r, as text with the figures against the
+  // thresholds, e.g. "k0 not determined: log-likelihood ratio 3.1 < 4.61"; empty for kNone.
+  std::string refusal_text(TuningRefusal r, const ident::RecursiveEstimate& e) const;
 
   const SelfTuningConfig& config() const noexcept { return c_; }
   const SelfTuningStats& stats() const noexcept { return stats_; }
@@ -119,6 +151,9 @@ class SelfTuning {
   const Excitation& excitation_signal() const noexcept { return excitation_; }
 
  private:
+  // The design for e, J_s > 0, before its checks (design_from).
+  model::CompensationDesign candidate_design(const ident::RecursiveEstimate& e) const noexcept;
+
   SelfTuningConfig c_;
   Excitation excitation_;
   model::CompensationDesign configured_, initial_, current_, next_;

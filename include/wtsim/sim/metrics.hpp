@@ -71,7 +71,15 @@ struct EstimateRecord {
   // last).
   std::string source;
   bool determined = false;  // batch: accepted; recursive: SelfTuning::determined
-  std::string refusal;      // batch: the refusal's name ("none" when accepted)
+  // The refusal's name ("none" when accepted): batch, ident::to_string(Refusal); recursive,
+  // control::to_string(TuningRefusal) (not applied: not determined, or its design refused, or the
+  // switch failed).
+  std::string refusal;
+  // Why, as text with the figures against the thresholds (empty when accepted): batch,
+  // ident::Result::reason; recursive, SelfTuning::refusal_text.
+  std::string reason;
+  std::uint64_t rows = 0;           // rows the estimate is on (batch: the final fit's)
+  std::uint64_t rows_left_out = 0;  // rows left out (batch: of the common set), all causes
   int k0 = 0;
   double lambda = 0.0;
   double inertia_kgm2 = 0.0;
@@ -118,8 +126,9 @@ struct Metrics {
 // stop_reason, fault, fault_at_s (null when not applicable), cycles, evaluated_cycles, counters
 // {...}, every Deviations field (null when there are none), and tuning (null, or {mode,
 // configured, used: {k0, lambda, inertia_kgm2, multiple}, redesigns, redesigned_at_s, estimate,
-// identification: null or {source, determined, refusal, k0, lambda, inertia_kgm2,
-// viscous_friction_nms, lambda_half_width, inertia_half_width}}).
+// identification: null or {source, determined, refusal, reason, rows, rows_left_out, k0, lambda,
+// inertia_kgm2, viscous_friction_nms, lambda_half_width, inertia_half_width}}; a record without
+// reason, rows or rows_left_out, from before them, reads as "", 0 and 0).
 void to_json(nlohmann::json& j, const Metrics& m);
 // The inverse; throws nlohmann::json::exception on a missing key or a wrong type.
 void from_json(const nlohmann::json& j, Metrics& m);

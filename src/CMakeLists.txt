@@ -6,9 +6,11 @@
 #                         can -> socketcan (Linux)   canopen -> config (drive files)   rt
 #                                                            sim -> web (the operator page) -> apps
 #
-# (io, the atomic file writer, stands apart: campaign and apps use it. ident, the plant
-# identification, is on dsp only: control's self-tuning runs its recursive estimator, apps feed
-# its batch estimate the telemetry they read.)
+# (io, the atomic file writer, stands apart: sim (the identification's outputs), campaign and
+# apps use it. ident, the plant identification, is on dsp only: control's self-tuning runs its
+# recursive estimator and control reads the telemetry CSV as its samples; config reads a run's
+# logs into them (the telemetry CSV, a candump bus log by the drive files); sim writes its
+# estimate (JSON, the bench fragment); the apps only call them.)
 
 # A layer's public headers are include/wtsim/<area>/; a target sees them through a directory of
 # its own in the build tree that holds only that area (a symbolic link), and the areas of the
@@ -45,7 +47,8 @@ target_link_libraries(wtsim_model PUBLIC wtsim_dsp)
 
 add_library(wtsim_control STATIC
   control/strategy.cpp control/analysis.cpp control/protection.cpp control/controller_core.cpp
-  control/telemetry.cpp control/excitation.cpp control/self_tuning.cpp)
+  control/telemetry.cpp control/telemetry_samples.cpp control/excitation.cpp
+  control/self_tuning.cpp)
 wtsim_layer(wtsim_control control)
 # ident: the self-tuning's recursive estimator.
 target_link_libraries(wtsim_control PUBLIC wtsim_model wtsim_ident)
@@ -77,6 +80,7 @@ add_library(wtsim_canopen STATIC
   canopen/master.cpp
   canopen/speed_loop.cpp
   canopen/probe.cpp
+  canopen/candump.cpp
 )
 wtsim_layer(wtsim_canopen canopen)
 target_link_libraries(wtsim_canopen PUBLIC wtsim_can)
@@ -98,15 +102,17 @@ add_library(wtsim_rt STATIC rt/realtime.cpp)
 wtsim_layer(wtsim_rt rt)
 target_link_libraries(wtsim_rt PUBLIC Threads::Threads)
 
-add_library(wtsim_sim STATIC sim/metrics.cpp sim/offline_bench.cpp)
+add_library(wtsim_sim STATIC sim/metrics.cpp sim/offline_bench.cpp sim/identification.cpp)
 wtsim_layer(wtsim_sim sim)
-target_link_libraries(wtsim_sim PUBLIC wtsim_bench nlohmann_json::nlohmann_json)
+# io: the identification's outputs, written atomically.
+target_link_libraries(wtsim_sim PUBLIC wtsim_bench nlohmann_json::nlohmann_json PRIVATE wtsim_io)
 
 add_library(wtsim_config STATIC
   config/yaml_reader.cpp
   config/scenario.cpp
   config/drive_file.cpp
   config/drive_draft.cpp
+  config/run_log.cpp
 )
 wtsim_layer(wtsim_config config)
 # canopen: the drive files are read into the CANopen master's node plans.
@@ -119,13 +125,6 @@ add_library(wtsim_campaign STATIC
 wtsim_layer(wtsim_campaign campaign)
 target_link_libraries(wtsim_campaign PUBLIC wtsim_config PRIVATE wtsim_io Threads::Threads
                       nlohmann_json::nlohmann_json)
-
-# The identification's readers and writers (telemetry CSV, candump log, the estimate's JSON and
-# the design fragment): wtsim identify and simulate, and wtsim-controller --identify.
-add_library(wtsim_identify_io STATIC apps/identify_command.cpp)
-target_link_libraries(wtsim_identify_io PUBLIC wtsim_config wtsim_ident wtsim_io CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
-target_include_directories(wtsim_identify_io PUBLIC apps)
 
 # The operator page (with the real-time programs): the live feed beside the loop, the HTTP server
 # and the page, embedded from web/page.html into the build tree at configure time.
@@ -152,10 +151,11 @@ add_executable(wtsim
   apps/simulate_command.cpp
   apps/campaign_command.cpp
   apps/drive_command.cpp
+  apps/identify_command.cpp
 )
 target_compile_definitions(wtsim PRIVATE
   WTSIM_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot_campaign.py")
-target_link_libraries(wtsim PRIVATE wtsim_campaign wtsim_identify_io wtsim_io CLI11::CLI11
+target_link_libraries(wtsim PRIVATE wtsim_campaign wtsim_io CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 if(WTSIM_BUILD_REALTIME)  # wtsim view: the operator page for recorded runs and campaigns
   target_sources(wtsim PRIVATE apps/view_command.cpp)
@@ -185,7 +185,7 @@ target_include_directories(wtsim_sd_notify PUBLIC apps)
 
 add_executable(wtsim-controller apps/controller_main.cpp)
 target_link_libraries(wtsim-controller PRIVATE wtsim_rt_apps wtsim_sd_notify wtsim_socketcan
-                      wtsim_config wtsim_identify_io wtsim_io wtsim_web)
+                      wtsim_config wtsim_io wtsim_web)
 add_executable(wtsim-emulator apps/emulator_main.cpp)
 target_link_libraries(wtsim-emulator PRIVATE wtsim_rt_apps wtsim_socketcan wtsim_config wtsim_io)
 install(TARGETS wtsim-controller wtsim-emulator RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -52,6 +52,10 @@ add_executable(wtsim_unit_tests
   unit/recursive_identify_test.cpp
   unit/excitation_test.cpp
   unit/self_tuning_test.cpp
+  unit/canopen_candump_test.cpp
+  unit/telemetry_samples_test.cpp
+  unit/run_log_test.cpp
+  unit/identification_output_test.cpp
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 wtsim_test_code(wtsim_unit_tests)

@@ -47,7 +47,6 @@
 #include <filesystem>
 #include <optional>
 
-#include "identify_command.hpp"
 #include "rt_support.hpp"
 #include "sd_supervisor.hpp"
 #include "wtsim/bench/controller_node.hpp"
@@ -55,6 +54,7 @@
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/io/atomic_file.hpp"
 #include "wtsim/rt/realtime.hpp"
+#include "wtsim/sim/identification.hpp"
 #include "wtsim/web/live.hpp"
 #include "wtsim/web/server.hpp"
 
@@ -121,9 +121,9 @@ int run(const Options& o) {
   // The identification window's records (and the taps' history before it), for the estimate
   // after the run: collected on the writer thread, never in the loop.
   std::vector<control::ControlRecord> window;
-  const double window_from = excitation.start_s - (s.controller.tuning.k0_max + 2) * period;
+  const sim::IdentificationSpan span = sim::identification_span(s.controller);
   if (excitation.enabled()) {
-    window.reserve(static_cast<std::size_t>((excitation.end_s() - window_from) / period) + 8);
+    window.reserve(static_cast<std::size_t>((span.to_s - span.from_s) / period) + 8);
   }
   // The operator page: the feed on the writer thread, the server on threads of its own.
   web::LiveStatus live_status;
@@ -144,8 +144,8 @@ int run(const Options& o) {
     server.emplace(so, site);
   }
   if (excitation.enabled() || live) {
-    writer.on_record([&, to = excitation.end_s()](const apps::RtRecord& r) {
-      if (excitation.enabled() && r.rec.time_s >= window_from - 1e-9 && r.rec.time_s < to) {
+    writer.on_record([&](const apps::RtRecord& r) {
+      if (excitation.enabled() && span.holds(r.rec.time_s)) {
         window.push_back(r.rec);
       }
       if (live) {
@@ -416,9 +416,9 @@ int run(const Options& o) {
                             std::to_string(excitation.start_s) + " to " +
                             std::to_string(excitation.end_s()) + " s)";
     if (identified) {
-      apps::write_identification(*identified, run, s.controller.tuning.k0_min,
-                                 (dir / "identification.json").string(),
-                                 (dir / "identified-bench.yaml").string());
+      sim::write_identification(*identified, run, s.controller.tuning.k0_min,
+                                (dir / "identification.json").string(),
+                                (dir / "identified-bench.yaml").string());
       if (identified->ok()) {
         const ident::Estimate& e = *identified->estimate;
         spdlog::info(

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "wtsim/canopen/candump.hpp"
+
 namespace wtsim::apps {
 
 std::atomic<bool> g_stop{false};
@@ -153,14 +155,7 @@ void BackgroundWriter::drain() {
   LoggedFrame lf;
   while (frames_.try_pop(lf)) {
     if (!bus_log_) continue;
-    int n = std::snprintf(buf, sizeof buf, "(%lld.%06lld) %s %03X#",
-                          static_cast<long long>(lf.realtime_ns / 1000000000),
-                          static_cast<long long>((lf.realtime_ns % 1000000000) / 1000),
-                          iface_.c_str(), lf.frame.id);
-    for (int i = 0; i < lf.frame.len; ++i) {
-      n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), "%02X",
-                         lf.frame.data[i]);
-    }
+    int n = canopen::format_candump_line(buf, sizeof buf - 1, lf.realtime_ns, iface_, lf.frame);
     buf[n++] = '\n';
     std::fwrite(buf, 1, static_cast<std::size_t>(n), bus_log_);
     wrote = true;

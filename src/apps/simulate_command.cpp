@@ -1,7 +1,5 @@
 #include "simulate_command.hpp"
 
-#include "identify_command.hpp"
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -11,6 +9,7 @@
 
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/io/atomic_file.hpp"
+#include "wtsim/sim/identification.hpp"
 #include "wtsim/sim/offline_bench.hpp"
 
 namespace wtsim::apps {
@@ -44,9 +43,9 @@ int run_simulate(const SimulateOptions& o) {
       char window[96];
       std::snprintf(window, sizeof window, " (its identification window, %g to %g s)", x.start_s,
                     x.end_s());
-      write_identification(*r.identification, (dir / "telemetry.csv").string() + window,
-                           s.controller.tuning.k0_min, (dir / "identification.json").string(),
-                           (dir / "identified-bench.yaml").string());
+      sim::write_identification(*r.identification, (dir / "telemetry.csv").string() + window,
+                                s.controller.tuning.k0_min, (dir / "identification.json").string(),
+                                (dir / "identified-bench.yaml").string());
     }
   }
   if (o.json) {

@@ -48,7 +48,7 @@ target_link_libraries(wtsim_model PUBLIC wtsim_dsp)
 add_library(wtsim_control STATIC
   control/strategy.cpp control/analysis.cpp control/protection.cpp control/controller_core.cpp
   control/telemetry.cpp control/telemetry_samples.cpp control/excitation.cpp
-  control/self_tuning.cpp)
+  control/self_tuning.cpp control/deviation_table.cpp)
 wtsim_layer(wtsim_control control)
 # ident: the self-tuning's recursive estimator.
 target_link_libraries(wtsim_control PUBLIC wtsim_model wtsim_ident)
@@ -81,6 +81,7 @@ add_library(wtsim_canopen STATIC
   canopen/speed_loop.cpp
   canopen/probe.cpp
   canopen/candump.cpp
+  canopen/receive_ids.cpp
 )
 wtsim_layer(wtsim_canopen canopen)
 target_link_libraries(wtsim_canopen PUBLIC wtsim_can)

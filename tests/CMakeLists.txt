@@ -53,7 +53,9 @@ add_executable(wtsim_unit_tests
   unit/excitation_test.cpp
   unit/self_tuning_test.cpp
   unit/canopen_candump_test.cpp
+  unit/canopen_receive_ids_test.cpp
   unit/telemetry_samples_test.cpp
+  unit/deviation_table_test.cpp
   unit/run_log_test.cpp
   unit/identification_output_test.cpp
 )

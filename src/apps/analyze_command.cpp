@@ -5,11 +5,11 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "wtsim/control/analysis.hpp"
+#include "wtsim/control/deviation_table.hpp"
 #include "wtsim/io/atomic_file.hpp"
 
 namespace wtsim::apps {
@@ -37,28 +37,6 @@ std::string format_pole(std::complex<double> p) {
     std::snprintf(buf, sizeof buf, "%.6g%+.6gj", re, im);
   }
   return buf;
-}
-
-std::string deviation_table(const AnalyzeOptions& o, const model::CompensationDesign& base) {
-  std::ostringstream csv;
-  csv.precision(10);
-  csv << "multiple,frequency_hz,target_amplitude_mps2_per_nm,corrector_deviation_amplitude,"
-         "corrector_deviation_peak_time_domain,suppressor_deviation_amplitude,"
-         "suppressor_deviation_peak_time_domain,corrector_deviation_relative\n";
-  std::vector<double> ms = o.deviation_multiples;
-  if (ms.empty()) {
-    for (int i = 0; i <= 38; ++i) ms.push_back(1.0 + 0.5 * i);
-  }
-  for (double m : ms) {
-    model::CompensationDesign d = base;
-    d.multiple = m;
-    const control::DeviationPoint p = control::deviation_at(d, o.deviation_frequency_hz);
-    csv << m << ',' << o.deviation_frequency_hz << ',' << p.target_amplitude << ','
-        << p.corrector_amplitude << ',' << p.corrector_peak_time << ',' << p.suppressor_amplitude
-        << ',' << p.suppressor_peak_time << ',' << p.corrector_amplitude / p.target_amplitude
-        << '\n';
-  }
-  return csv.str();
 }
 
 int run_analyze(const AnalyzeOptions& o) {
@@ -91,7 +69,9 @@ int run_analyze(const AnalyzeOptions& o) {
     }
   }
   if (!o.deviation_csv.empty()) {
-    io::write_file_atomically(o.deviation_csv, deviation_table(o, base));
+    io::write_file_atomically(
+        o.deviation_csv,
+        control::deviation_table_csv(base, o.deviation_frequency_hz, o.deviation_multiples));
   }
 
   if (o.json) {

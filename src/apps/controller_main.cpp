@@ -51,6 +51,7 @@
 #include "sd_supervisor.hpp"
 #include "wtsim/bench/controller_node.hpp"
 #include "wtsim/can/socketcan.hpp"
+#include "wtsim/canopen/receive_ids.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/io/atomic_file.hpp"
 #include "wtsim/rt/realtime.hpp"
@@ -104,12 +105,7 @@ int run(const Options& o) {
   core.reset(0.0, op.speed_radps);
   // The drive motor is brought from wherever its shaft is to the start speed (the spin-up).
   canopen::Master master(bench::master_config(sim::bus_config(s, op, true)));
-  std::vector<std::uint32_t> ids;  // what the master hears: TPDO1, SDO answers, EMCY, NMT
-  for (std::size_t i = 0; i < master.node_count(); ++i) {
-    const std::uint32_t n = master.plan(i).node_id;
-    ids.insert(ids.end(), {0x180 + n, 0x580 + n, 0x080 + n, 0x700 + n});
-  }
-  can::SocketCanTransport socket(o.interface, ids);
+  can::SocketCanTransport socket(o.interface, canopen::master_receive_ids(master));
   std::atomic<std::uint64_t> cycles_done{0};  // stored by the loop, read by sd (writer thread)
   apps::SdSupervisor sd(cycles_done);         // declared before the writer that calls it
   apps::BackgroundWriter writer(o.telemetry, o.bus_log, o.interface,

@@ -104,8 +104,8 @@ int run_probe(const DriveOptions& o) {
   canopen::Probe probe(pc);
   std::unique_ptr<can::SocketCanTransport> socket;
   try {
-    socket = std::make_unique<can::SocketCanTransport>(o.interface,
-                                                       std::vector<std::uint32_t>{0x580u + node});
+    socket = std::make_unique<can::SocketCanTransport>(
+        o.interface, std::vector<std::uint32_t>{canopen::sdo_response_id(node)});
   } catch (const can::CanSetupError& e) {
     std::cerr << prog << ": --interface " << o.interface << ": " << e.what() << '\n';
     return 1;

@@ -16,6 +16,7 @@
 #include <time.h>
 #include <CLI/CLI.hpp>
 
+#include <array>
 #include <cmath>
 #include <optional>
 #include <vector>
@@ -24,6 +25,7 @@
 #include "wtsim/bench/emulator_node.hpp"
 #include "wtsim/can/corrupting_transport.hpp"
 #include "wtsim/can/socketcan.hpp"
+#include "wtsim/canopen/receive_ids.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/io/atomic_file.hpp"
 #include "wtsim/rt/realtime.hpp"
@@ -67,13 +69,9 @@ int run(const Options& o) {
     turbine.emplace(s.turbine);
     law = {&generator_law, &*turbine};
   }
-  std::vector<std::uint32_t> ids{0x000, 0x080, 0x700u + bc.master_node};  // NMT, SYNC, master
-  for (const canopen::DriveDevice* d : {&drive, generator ? &*generator : nullptr}) {
-    if (d == nullptr) continue;
-    const std::uint32_t n = d->config().node_id;
-    ids.insert(ids.end(), {0x200 + n, 0x300 + n, 0x400 + n, 0x500 + n, 0x600 + n});
-  }
-  can::SocketCanTransport socket(o.interface, ids);
+  const std::array<const canopen::DriveDevice*, 2> devices{&drive,
+                                                           generator ? &*generator : nullptr};
+  can::SocketCanTransport socket(o.interface, canopen::device_receive_ids(bc.master_node, devices));
   apps::BackgroundWriter writer("", o.bus_log, o.interface, 1024);
   // Injected bus corruption (emulator.faults.corrupt_frame_fraction) sits between the devices and
   // the socket, so the bus log shows the frames as they went out.
@@ -154,7 +152,7 @@ int run(const Options& o) {
   j["watchdog_trips"] = ns.watchdog_trips;
   j["output_overflows"] = ns.output_overflows;
   nlohmann::json nodes = nlohmann::json::array();
-  for (const canopen::DriveDevice* dev : {&drive, generator ? &*generator : nullptr}) {
+  for (const canopen::DriveDevice* dev : devices) {
     if (dev == nullptr) continue;
     const canopen::DriveDeviceCounters& c = dev->counters();
     nodes.push_back({{"node", dev->config().node_id},
@@ -169,7 +167,7 @@ int run(const Options& o) {
   j["nodes"] = nodes;
   // The writes taken without effect (a drive file for another drive, no EDS), once each.
   nlohmann::json notes = nlohmann::json::array();
-  for (const canopen::DriveDevice* dev : {&drive, generator ? &*generator : nullptr}) {
+  for (const canopen::DriveDevice* dev : devices) {
     if (dev == nullptr) continue;
     for (const std::string& n : bench::emulation_notes(*dev)) {
       spdlog::warn("wtsim-emulator: {}", n);

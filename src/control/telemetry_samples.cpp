@@ -113,6 +113,7 @@ std::vector<ident::CycleSample> read_cycle_samples(std::istream& in, const std::
     s.feedback_held = (flags & kRecordFeedbackHeld) != 0;
     s.limited = (flags & kRecordLimited) != 0;
     s.faulted = (flags & kRecordFaulted) != 0;
+    s.late = (flags & kRecordLate) != 0;
     if (!samples.empty() && !(s.time_s > samples.back().time_s)) {
       throw std::runtime_error(where + ":" + std::to_string(col_of(c_time)) +
                                ": column 'time_s': " + std::string(f[c_time]) +

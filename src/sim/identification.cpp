@@ -65,7 +65,8 @@ nlohmann::json identify_json(const ident::Result& r, const std::string& run, int
   j["excluded"] = {{"gaps", r.excluded.gaps},
                    {"held_feedback", r.excluded.held},
                    {"faulted", r.excluded.faulted},
-                   {"limited", r.excluded.limited}};
+                   {"limited", r.excluded.limited},
+                   {"late", r.excluded.late}};
   j["torque_quantum_nm"] = torque_quantum_nm;
   j["determined"] = r.ok();
   if (!r.ok()) {

@@ -52,10 +52,26 @@ TEST(TelemetrySamples, ReadsTheRecordsColumnsByName) {
   EXPECT_TRUE(s[0].feedback_held);
   EXPECT_TRUE(s[0].limited);
   EXPECT_FALSE(s[0].faulted);
+  EXPECT_FALSE(s[0].late);
   // The same as the record's own conversion.
   const ident::CycleSample c = cycle_sample(r);
   EXPECT_EQ(c.feedback_held, s[0].feedback_held);
   EXPECT_EQ(c.limited, s[0].limited);
+}
+
+// A cycle the loop marked off its time (kRecordLate): wtsim identify leaves out what it touches, as
+// the loop's own estimator does.
+TEST(TelemetrySamples, ReadsTheLateMark) {
+  ControlRecord r;
+  r.time_s = 0.04;
+  r.flags = kRecordLate;
+  char line[512];
+  format_control_record(r, line, sizeof line);
+  const auto s = read(std::string(control_record_csv_header()) + "\n" + line + "\n");
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_TRUE(s[0].late);
+  EXPECT_FALSE(s[0].feedback_held);
+  EXPECT_EQ(cycle_sample(r).late, s[0].late);
 }
 
 TEST(TelemetrySamples, AnyOrderAndTheQuantum) {

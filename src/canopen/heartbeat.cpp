@@ -1,5 +1,6 @@
 #include "wtsim/canopen/heartbeat.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -89,7 +90,7 @@ HeartbeatConsumer::EntryStatus HeartbeatConsumer::set_entry(std::uint8_t sub,
   const std::uint32_t ms = value & 0xFFFFu;
   const bool active = valid_node(node) && ms != 0;
   if (active) {
-    for (std::size_t i = 0; i < kMaxEntries; ++i) {
+    for (std::size_t i = 0; i < end_; ++i) {
       if (i != sub - 1u && slots_[i].node == node) return EntryStatus::kDuplicateNode;
     }
   }
@@ -99,7 +100,9 @@ HeartbeatConsumer::EntryStatus HeartbeatConsumer::set_entry(std::uint8_t sub,
   if (active) {
     s.node = node;
     s.time_ns = std::int64_t{ms} * kNsPerMs;
+    end_ = std::max<std::size_t>(end_, sub);
   }
+  while (end_ > 0 && slots_[end_ - 1].node == 0) --end_;
   return EntryStatus::kOk;
 }
 
@@ -120,16 +123,16 @@ void HeartbeatConsumer::expect_any(std::uint8_t node) noexcept {
 
 HeartbeatConsumer::Slot* HeartbeatConsumer::find(std::uint8_t node) noexcept {
   if (!valid_node(node)) return nullptr;
-  for (Slot& s : slots_) {
-    if (s.node == node) return &s;
+  for (std::size_t i = 0; i < end_; ++i) {
+    if (slots_[i].node == node) return &slots_[i];
   }
   return nullptr;
 }
 
 const HeartbeatConsumer::Slot* HeartbeatConsumer::find(std::uint8_t node) const noexcept {
   if (!valid_node(node)) return nullptr;
-  for (const Slot& s : slots_) {
-    if (s.node == node) return &s;
+  for (std::size_t i = 0; i < end_; ++i) {
+    if (slots_[i].node == node) return &slots_[i];
   }
   return nullptr;
 }
@@ -182,7 +185,8 @@ HeartbeatEvent HeartbeatConsumer::on_frame(const can::Frame& f, std::int64_t now
 }
 
 bool HeartbeatConsumer::poll(std::int64_t now_ns, HeartbeatEvent& out) noexcept {
-  for (Slot& s : slots_) {
+  for (std::size_t i = 0; i < end_; ++i) {
+    Slot& s = slots_[i];
     if (s.node == 0 || s.status != HeartbeatStatus::kAlive) continue;
     if (now_ns - s.last_ns <= s.time_ns) continue;
     s.status = HeartbeatStatus::kLost;

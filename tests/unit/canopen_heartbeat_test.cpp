@@ -157,6 +157,35 @@ TEST(canopen_HeartbeatConsumer, NotMonitoredBeforeTheFirstHeartbeatThenLostOnceA
   EXPECT_TRUE(c.poll(61'151 * kMs, e));
 }
 
+// Every sub-index 1..127 is watched, the last one too; clearing an entry (the highest in use
+// included) leaves the others watched, and a duplicate is found wherever it is.
+TEST(canopen_HeartbeatConsumer, EveryEntryIsWatchedWhateverItsSubIndex) {
+  HeartbeatConsumer c;
+  ASSERT_EQ(c.set_entry(3, (5u << 16) | 100), HeartbeatConsumer::EntryStatus::kOk);
+  ASSERT_EQ(c.set_entry(127, (9u << 16) | 200), HeartbeatConsumer::EntryStatus::kOk);
+  EXPECT_EQ(c.set_entry(1, (9u << 16) | 50), HeartbeatConsumer::EntryStatus::kDuplicateNode);
+  EXPECT_EQ(c.on_frame(frame(0x705, {0x05}), 0).flags, HeartbeatEvent::kAlive);
+  EXPECT_EQ(c.on_frame(frame(0x709, {0x05}), 0).flags, HeartbeatEvent::kAlive);
+  HeartbeatEvent e;
+  ASSERT_TRUE(c.poll(150 * kMs, e));
+  EXPECT_EQ(e.node, 5);
+  EXPECT_FALSE(c.poll(150 * kMs, e));
+  ASSERT_TRUE(c.poll(250 * kMs, e));
+  EXPECT_EQ(e.node, 9);
+  EXPECT_EQ(c.status(9), HeartbeatStatus::kLost);
+
+  // The highest entry cleared: node 9 is no longer watched, node 5 still is.
+  ASSERT_EQ(c.set_entry(127, 0), HeartbeatConsumer::EntryStatus::kOk);
+  EXPECT_EQ(c.status(9), HeartbeatStatus::kNotSeen);
+  EXPECT_EQ(c.on_frame(frame(0x709, {0x05}), 300 * kMs).flags, 0);
+  EXPECT_EQ(c.on_frame(frame(0x705, {0x05}), 300 * kMs).flags, HeartbeatEvent::kAlive);
+  ASSERT_TRUE(c.poll(401 * kMs, e));
+  EXPECT_EQ(e.node, 5);
+  EXPECT_FALSE(c.poll(10'000 * kMs, e));
+  // Node 9 may be given to another entry now.
+  EXPECT_EQ(c.set_entry(1, (9u << 16) | 50), HeartbeatConsumer::EntryStatus::kOk);
+}
+
 // The drive (node 1) and the controller (node 16) watch each other: each has a producer (100 ms
 // and 40 ms) and a consumer of the other (250 ms and 150 ms). Time is a virtual 10 ms tick.
 TEST(canopen_HeartbeatConsumer, LossInBothDirections) {

@@ -146,6 +146,7 @@ class HeartbeatConsumer {
   const Slot* find(std::uint8_t node) const noexcept;
 
   std::array<Slot, kMaxEntries> slots_{};
+  std::size_t end_ = 0;  // one past the last slot that monitors a node: the scans stop there
   std::array<Expectation, 128> expected_{};  // by node id
 };
 

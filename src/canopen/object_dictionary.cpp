@@ -384,6 +384,15 @@ std::uint32_t ObjectDictionary::set_number(std::uint16_t index, std::uint8_t sub
   return abort_code::kNone;
 }
 
+ObjectDictionary::Handle ObjectDictionary::handle(std::uint16_t index,
+                                                  std::uint8_t sub) const noexcept {
+  const std::ptrdiff_t p = locate(index, sub);
+  if (p < 0) return {};
+  const std::size_t i = static_cast<std::size_t>(p);
+  const DataType t = entries_[i].spec.type;
+  return Handle{storage_[i].offset, t, static_cast<std::uint8_t>(fixed_size(t)), true};
+}
+
 std::string_view ObjectDictionary::get_string(std::uint16_t index,
                                               std::uint8_t sub) const noexcept {
   const std::ptrdiff_t p = locate(index, sub);

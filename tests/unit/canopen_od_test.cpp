@@ -193,6 +193,58 @@ TEST_F(canopen_od, WriteHookRefusesInTheWrongStateAndSeesOldAndNewValue) {
   EXPECT_EQ(gate.calls, calls);
 }
 
+// A handle reads and writes as the access by index and subindex does: the same value either way,
+// T{} and nothing written for a missing entry or another type, the bytes of a number.
+TEST_F(canopen_od, AHandleAccessesItsEntryAsTheIndexAndSubindexDo) {
+  const ObjectDictionary::Handle limited = od.handle(0x2001, 0);
+  EXPECT_TRUE(limited.found);
+  EXPECT_EQ(limited.size, 2u);
+  EXPECT_EQ(od.set<std::int16_t>(limited, -1234), abort_code::kNone);  // the limits are the bus's
+  EXPECT_EQ(od.value<std::int16_t>(0x2001, 0), -1234);
+  EXPECT_EQ(od.value<std::int16_t>(limited), -1234);
+  EXPECT_EQ(od.set<std::int16_t>(0x2001, 0, 77), abort_code::kNone);
+  EXPECT_EQ(od.value<std::int16_t>(limited), 77);
+  EXPECT_EQ(od.set<std::uint16_t>(limited, 1), abort_code::kTypeLength);  // another type
+  EXPECT_EQ(od.value<std::uint16_t>(limited), 0);
+  EXPECT_EQ(od.value<std::int16_t>(limited), 77);
+
+  const ObjectDictionary::Handle element = od.handle(0x2010, 2);
+  EXPECT_EQ(od.value<std::int32_t>(element), -2);
+  const std::uint8_t raw[4] = {0x78, 0x56, 0x34, 0x12};
+  od.set_bytes(element, raw);
+  EXPECT_EQ(od.value<std::int32_t>(0x2010, 2), 0x12345678);
+  const auto b = od.bytes(element);
+  EXPECT_EQ(std::vector<std::uint8_t>(b.begin(), b.end()), le({0x78, 0x56, 0x34, 0x12}));
+  EXPECT_EQ(od.value<bool>(od.handle(0x2003, 0)), false);
+  EXPECT_EQ(od.set<bool>(od.handle(0x2003, 0), true), abort_code::kNone);
+  EXPECT_TRUE(od.value<bool>(0x2003, 0));
+  EXPECT_EQ(od.value<float>(od.handle(0x2005, 0)), 1.5f);
+
+  // Missing: nothing found, nothing written.
+  const ObjectDictionary::Handle missing = od.handle(0x7000, 0);
+  EXPECT_FALSE(missing.found);
+  EXPECT_EQ(od.value<std::uint32_t>(missing), 0u);
+  EXPECT_EQ(od.set<std::uint32_t>(missing, 5), abort_code::kNoObject);
+  EXPECT_TRUE(od.bytes(missing).empty());
+  EXPECT_FALSE(od.handle(0x2010, 9).found);
+  // A string: no number in it.
+  const ObjectDictionary::Handle text = od.handle(0x2002, 0);
+  EXPECT_TRUE(text.found);
+  EXPECT_EQ(od.set<std::uint32_t>(text, 5), abort_code::kTypeLength);
+  EXPECT_TRUE(od.bytes(text).empty());
+  EXPECT_EQ(od.get_string(0x2002, 0), "abc");
+
+  // A handle stays good when the defaults come back and when entries are added after it.
+  od.restore_defaults();
+  EXPECT_EQ(od.value<std::int16_t>(limited), 0);
+  od.add_var(0x2000 - 1, spec("Added", DataType::kUnsigned8, Access::kRw, 3));
+  od.add_var(0x3000, spec("Added too", DataType::kUnsigned32, Access::kRw, 4));
+  EXPECT_EQ(od.value<std::int32_t>(element), -2);
+  EXPECT_EQ(od.set<std::int16_t>(limited, 5), abort_code::kNone);
+  EXPECT_EQ(od.value<std::int16_t>(0x2001, 0), 5);
+  EXPECT_EQ(od.value<std::uint8_t>(0x1FFF, 0), 3);
+}
+
 TEST_F(canopen_od, RestoreDefaults) {
   ASSERT_EQ(od.sdo_write(0x1017, 0, le({0xE8, 0x03})), 0u);
   ASSERT_EQ(od.sdo_write(0x2002, 0, le({'x'})), 0u);

@@ -22,8 +22,10 @@
 // Storage: every entry's bytes live in one buffer sized while the dictionary is built. Building
 // (add_*, set_write_hook) allocates and throws std::invalid_argument on a malformed or duplicate
 // entry; everything else is real-time safe: no allocation, no exception, a binary search per
-// access. Views (entries(), objects(), bytes()) stay valid once building has finished.
+// access by index and subindex (none through a handle, found once: see handle()). Views
+// (entries(), objects(), bytes()) stay valid once building has finished.
 
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -256,6 +258,55 @@ class ObjectDictionary {
   // communication: 0x1000..0x1FFF).
   void restore_defaults(std::uint16_t first = 0x0000, std::uint16_t last = 0xFFFF) noexcept;
 
+  // ---- the device's own access to an entry found once: no search (real-time safe) ----
+  // A numeric entry as handle() found it, for a cyclic path that reads or writes the same entries
+  // every time (a drive's statusword, a PDO's mapping). An entry's bytes never move, so a handle
+  // stays good for the dictionary's life; take it once the entry's object is complete (an
+  // ARRAY/RECORD whose sub0 add_entry() gives replaces the automatic one). The accessors answer
+  // as those by index and subindex do: a missing entry reads T{} and is not written.
+  struct Handle {
+    std::uint32_t offset = 0;           // into the values
+    DataType type = DataType::kDomain;  // (missing: kDomain, which no number matches)
+    std::uint8_t size = 0;              // bytes of a number; 0 for a string or domain
+    bool found = false;                 // the entry exists
+  };
+  Handle handle(std::uint16_t index, std::uint8_t subindex) const noexcept;
+  // As value(index, subindex): T{} when missing or of another type.
+  template <class T>
+  T value(Handle h) const noexcept {
+    if (h.type != DataTypeOf<T>::value) return T{};
+    if constexpr (std::endian::native == std::endian::little && !std::is_same_v<T, bool>) {
+      T v;  // the storage is little-endian: the host's own bytes
+      std::memcpy(&v, values_.data() + h.offset, sizeof v);
+      return v;
+    } else {
+      return from_raw<T>(load_raw(values_.data() + h.offset, raw_size<T>()));
+    }
+  }
+  // As set(index, subindex, v): 0, or 0x06020000 (missing) / 0x06070010 (another type).
+  template <class T>
+  std::uint32_t set(Handle h, T v) noexcept {
+    if (h.type != DataTypeOf<T>::value) {
+      return h.found ? abort_code::kTypeLength : abort_code::kNoObject;
+    }
+    if constexpr (std::endian::native == std::endian::little && !std::is_same_v<T, bool>) {
+      std::memcpy(values_.data() + h.offset, &v, sizeof v);
+    } else {
+      store_raw(values_.data() + h.offset, raw_size<T>(), to_raw(v));
+    }
+    return abort_code::kNone;
+  }
+  // A number's bytes (little-endian), as bytes(index, subindex); empty when missing or not a
+  // number.
+  std::span<const std::uint8_t> bytes(Handle h) const noexcept {
+    return {values_.data() + h.offset, h.found ? h.size : std::size_t{0}};
+  }
+  // A number's value from its h.size bytes (little-endian), as set_bytes(index, subindex, {data,
+  // h.size}) does; nothing when missing or not a number.
+  void set_bytes(Handle h, const std::uint8_t* data) noexcept {
+    if (h.found) std::memcpy(values_.data() + h.offset, data, h.size);
+  }
+
   // ---- the bus's access (SDO server, RPDO): enforce the rules above (real-time safe) ----
   // Copies the value into `out` (at least capacity() bytes) and sets `size` to its length.
   std::uint32_t sdo_read(std::uint16_t index, std::uint8_t subindex, std::span<std::uint8_t> out,
@@ -279,6 +330,18 @@ class ObjectDictionary {
   std::uint32_t set_number(std::uint16_t index, std::uint8_t subindex, DataType t,
                            std::uint32_t raw) noexcept;
 
+  template <class T>
+  static constexpr std::size_t raw_size() noexcept {
+    return std::is_same_v<T, bool> ? 1 : sizeof(T);
+  }
+  static std::uint32_t load_raw(const std::uint8_t* p, std::size_t n) noexcept {
+    std::uint32_t v = 0;
+    for (std::size_t i = 0; i < n; ++i) v |= std::uint32_t{p[i]} << (8 * i);
+    return v;
+  }
+  static void store_raw(std::uint8_t* p, std::size_t n, std::uint32_t v) noexcept {
+    for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
+  }
   template <class T>
   static T from_raw(std::uint32_t raw) noexcept {
     if constexpr (std::is_same_v<T, bool>) {

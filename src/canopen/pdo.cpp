@@ -142,28 +142,25 @@ Pdo::Pdo(ObjectDictionary& od, PdoDirection dir, const PdoConfig& c)
 
   od.set_write_hook(comm_, WriteHook{&Pdo::on_communication_write, this});
   od.set_write_hook(map_, WriteHook{&Pdo::on_mapping_write, this});
+  cob_ = od.handle(comm_, 1);
+  type_ = od.handle(comm_, 2);
+  count_ = od.handle(map_, 0);
+  for (std::uint8_t i = 0; i < kPdoMaxEntries; ++i)
+    entry_[i] = od.handle(map_, static_cast<std::uint8_t>(i + 1));
 }
 
-bool Pdo::valid() const noexcept {
-  return (od_.value<std::uint32_t>(comm_, 1) & kPdoNotValid) == 0;
+std::uint8_t Pdo::mapping_count() const noexcept {
+  return od_.value<std::uint8_t>(count_);
 }
 
-std::uint32_t Pdo::cob_id() const noexcept {
-  return od_.value<std::uint32_t>(comm_, 1) & 0x7FFu;
-}
-
-std::uint8_t Pdo::transmission_type() const noexcept {
-  return od_.value<std::uint8_t>(comm_, 2);
-}
-
-bool Pdo::synchronous() const noexcept {
-  const std::uint8_t t = transmission_type();
-  return t >= 1 && t <= 240;
+std::uint32_t Pdo::mapping_entry(std::uint8_t k) const noexcept {
+  if (k < 1 || k > kPdoMaxEntries) return 0;
+  return od_.value<std::uint32_t>(entry_[k - 1]);
 }
 
 std::uint8_t Pdo::mapped_bytes() const noexcept {
-  Resolved r;
-  return resolve(r) ? r.bytes : 0;
+  const Resolved* r = resolve();
+  return r != nullptr ? r->bytes : 0;
 }
 
 std::uint32_t Pdo::check_entry(std::uint32_t v, Mapped* out) const noexcept {
@@ -178,23 +175,36 @@ std::uint32_t Pdo::check_entry(std::uint32_t v, Mapped* out) const noexcept {
   // Granularity 8, whole objects: the length must be the object's, in bits.
   if (!s.pdo_mappable || !direction_ok || bits != fixed_size(s.type) * 8)
     return abort_code::kNotMappable;
-  if (out) *out = Mapped{index, sub, static_cast<std::uint8_t>(bits / 8)};
+  if (out) *out = Mapped{index, sub, static_cast<std::uint8_t>(bits / 8), od_.handle(index, sub)};
   return abort_code::kNone;
 }
 
-bool Pdo::resolve(Resolved& r) const noexcept {
-  const std::uint8_t n = od_.value<std::uint8_t>(map_, 0);
-  if (n > kPdoMaxEntries) return false;
+const Pdo::Resolved* Pdo::resolve() const noexcept {
+  ResolveCache& c = cache_;
+  const std::uint8_t n = od_.value<std::uint8_t>(count_);
+  if (n > kPdoMaxEntries) return nullptr;
+  // The same record (and no entry added since): the same answer.
+  bool same = c.filled && c.count == n && c.entries == od_.entries().size();
+  for (std::uint8_t i = 0; i < n && same; ++i)
+    same = c.raw[i] == od_.value<std::uint32_t>(entry_[i]);
+  if (same) return c.ok ? &c.resolved : nullptr;
+  c.filled = true;
+  c.ok = false;
+  c.entries = od_.entries().size();
+  c.count = n;
+  for (std::uint8_t i = 0; i < n; ++i) c.raw[i] = od_.value<std::uint32_t>(entry_[i]);
+  Resolved& r = c.resolved;
+  r = Resolved{};
   r.count = n;
   unsigned bytes = 0;
   for (std::uint8_t i = 0; i < n; ++i) {
-    const std::uint32_t v = od_.value<std::uint32_t>(map_, static_cast<std::uint8_t>(i + 1));
-    if (check_entry(v, &r.entry[i]) != abort_code::kNone) return false;
+    if (check_entry(c.raw[i], &r.entry[i]) != abort_code::kNone) return nullptr;
     bytes += r.entry[i].bytes;
   }
-  if (bytes > 8) return false;
+  if (bytes > 8) return nullptr;
   r.bytes = static_cast<std::uint8_t>(bytes);
-  return true;
+  c.ok = true;
+  return &c.resolved;
 }
 
 std::uint32_t Pdo::on_communication_write(void* self, const ObjectDictionary& od,
@@ -245,14 +255,14 @@ std::uint32_t Pdo::on_mapping_write(void* self, const ObjectDictionary& od,
 
 PdoStatus Tpdo::pack(can::Frame& out) const noexcept {
   if (!valid()) return PdoStatus::kNotValid;
-  Resolved r;
-  if (!resolve(r)) return PdoStatus::kBadMapping;
+  const Resolved* r = resolve();
+  if (r == nullptr) return PdoStatus::kBadMapping;
   out = can::Frame{};
   out.id = cob_id();
-  out.len = r.bytes;
+  out.len = r->bytes;
   std::uint8_t* dst = out.data;
-  for (std::uint8_t i = 0; i < r.count; ++i) {
-    const auto b = od_.bytes(r.entry[i].index, r.entry[i].subindex);
+  for (std::uint8_t i = 0; i < r->count; ++i) {
+    const auto b = od_.bytes(r->entry[i].value);
     std::copy(b.begin(), b.end(), dst);
     dst += b.size();
   }
@@ -279,16 +289,16 @@ bool Tpdo::on_sync(can::Frame& out) noexcept {
 
 PdoStatus Rpdo::unpack(const can::Frame& in) noexcept {
   if (!valid()) return PdoStatus::kNotValid;
-  Resolved r;
-  if (!resolve(r)) return PdoStatus::kBadMapping;
-  if (in.len != r.bytes) {
+  const Resolved* r = resolve();
+  if (r == nullptr) return PdoStatus::kBadMapping;
+  if (in.len != r->bytes) {
     ++length_errors_;
-    return in.len < r.bytes ? PdoStatus::kTooShort : PdoStatus::kTooLong;
+    return in.len < r->bytes ? PdoStatus::kTooShort : PdoStatus::kTooLong;
   }
   const std::uint8_t* src = in.data;
-  for (std::uint8_t i = 0; i < r.count; ++i) {
-    (void)od_.set_bytes(r.entry[i].index, r.entry[i].subindex, {src, r.entry[i].bytes});
-    src += r.entry[i].bytes;
+  for (std::uint8_t i = 0; i < r->count; ++i) {
+    od_.set_bytes(r->entry[i].value, src);
+    src += r->entry[i].bytes;
   }
   return PdoStatus::kOk;
 }
@@ -298,11 +308,11 @@ PdoStatus Rpdo::on_frame(const can::Frame& in) noexcept {
   if (!valid()) return PdoStatus::kNotValid;
   if (!synchronous()) return unpack(in);
   // Synchronous: check now, actuate at the next SYNC.
-  Resolved r;
-  if (!resolve(r)) return PdoStatus::kBadMapping;
-  if (in.len != r.bytes) {
+  const Resolved* r = resolve();
+  if (r == nullptr) return PdoStatus::kBadMapping;
+  if (in.len != r->bytes) {
     ++length_errors_;
-    return in.len < r.bytes ? PdoStatus::kTooShort : PdoStatus::kTooLong;
+    return in.len < r->bytes ? PdoStatus::kTooShort : PdoStatus::kTooLong;
   }
   held_ = in;
   pending_ = true;

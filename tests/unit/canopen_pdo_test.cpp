@@ -231,6 +231,51 @@ TEST_F(canopen_pdo, RemappingByTheStandardSequence) {
   EXPECT_EQ(od.value<std::uint16_t>(0x6040, 0), 0x0006);
 }
 
+// The mapping is read as it stands at each use: remapped after a use, by the bus or by the
+// device's own code, the next frame has the new layout; one that no longer resolves is refused
+// until it does again.
+TEST_F(canopen_pdo, AMappingChangedAfterUseIsTheOneUsedNext) {
+  od.set<std::uint16_t>(0x6041, 0, 0x0627);
+  od.set<std::int32_t>(0x606C, 0, -1500);
+  od.set<std::int16_t>(0x6077, 0, 250);
+  can::Frame f;
+  ASSERT_EQ(tpdo.pack(f), PdoStatus::kOk);
+  EXPECT_EQ(f.len, 8u);
+  EXPECT_EQ(tpdo.mapped_bytes(), 8u);
+  // The bus: TPDO1 = 0x6077 alone.
+  EXPECT_EQ(ask({0x23, 0x00, 0x18, 0x01, 0x81, 0x01, 0x00, 0x80}), ok(0x1800, 1));
+  EXPECT_EQ(ask({0x2F, 0x00, 0x1A, 0x00, 0x00, 0x00, 0x00, 0x00}), ok(0x1A00, 0));
+  EXPECT_EQ(ask({0x23, 0x00, 0x1A, 0x01, 0x10, 0x00, 0x77, 0x60}), ok(0x1A00, 1));
+  EXPECT_EQ(ask({0x2F, 0x00, 0x1A, 0x00, 0x01, 0x00, 0x00, 0x00}), ok(0x1A00, 0));
+  EXPECT_EQ(ask({0x23, 0x00, 0x18, 0x01, 0x81, 0x01, 0x00, 0x00}), ok(0x1800, 1));
+  ASSERT_EQ(tpdo.pack(f), PdoStatus::kOk);
+  EXPECT_EQ(bytes(f), (Bytes{0xFA, 0x00}));
+  EXPECT_EQ(tpdo.mapping_count(), 1u);
+  EXPECT_EQ(tpdo.mapping_entry(1), pdo_map_entry(0x6077, 0, 16));
+  EXPECT_EQ(tpdo.mapping_entry(0), 0u);
+  EXPECT_EQ(tpdo.mapping_entry(9), 0u);
+  // The device's own code (no hook): entry 1 to the statusword, then to an object it lacks.
+  ASSERT_EQ(od.set<std::uint32_t>(0x1A00, 1, pdo_map_entry(0x6041, 0, 16)), abort_code::kNone);
+  ASSERT_EQ(tpdo.pack(f), PdoStatus::kOk);
+  EXPECT_EQ(bytes(f), (Bytes{0x27, 0x06}));
+  ASSERT_EQ(od.set<std::uint32_t>(0x1A00, 1, pdo_map_entry(0x7000, 0, 16)), abort_code::kNone);
+  EXPECT_EQ(tpdo.pack(f), PdoStatus::kBadMapping);
+  EXPECT_EQ(tpdo.pack(f), PdoStatus::kBadMapping);
+  EXPECT_EQ(tpdo.mapped_bytes(), 0u);
+  ASSERT_EQ(od.set<std::uint8_t>(0x1A00, 0, 2), abort_code::kNone);
+  ASSERT_EQ(od.set<std::uint32_t>(0x1A00, 1, pdo_map_entry(0x6077, 0, 16)), abort_code::kNone);
+  ASSERT_EQ(od.set<std::uint32_t>(0x1A00, 2, pdo_map_entry(0x6041, 0, 16)), abort_code::kNone);
+  ASSERT_EQ(tpdo.pack(f), PdoStatus::kOk);
+  EXPECT_EQ(bytes(f), (Bytes{0xFA, 0x00, 0x27, 0x06}));
+  // The RPDO likewise: its length follows its mapping.
+  EXPECT_EQ(rpdo.on_frame(frame(0x201, {0x0F, 0x00, 0xF4, 0x01})), PdoStatus::kOk);
+  ASSERT_EQ(od.set<std::uint8_t>(0x1600, 0, 1), abort_code::kNone);
+  EXPECT_EQ(rpdo.on_frame(frame(0x201, {0x0F, 0x00, 0xF4, 0x01})), PdoStatus::kTooLong);
+  EXPECT_EQ(rpdo.on_frame(frame(0x201, {0x06, 0x00})), PdoStatus::kOk);
+  EXPECT_EQ(od.value<std::uint16_t>(0x6040, 0), 0x0006);
+  EXPECT_EQ(od.value<std::int16_t>(0x6071, 0), 500);
+}
+
 TEST_F(canopen_pdo, MappingRefusedWhileValid) {
   // PDO valid: neither the count nor an entry may change.
   EXPECT_EQ(ask({0x2F, 0x00, 0x1A, 0x00, 0x00, 0x00, 0x00, 0x00}),

@@ -108,12 +108,20 @@ class Pdo {
   std::uint16_t mapping_index() const noexcept { return map_; }
 
   // From the dictionary, as it stands. Real-time safe.
-  bool valid() const noexcept;
-  std::uint32_t cob_id() const noexcept;  // the 11-bit CAN id
-  std::uint8_t transmission_type() const noexcept;
-  bool synchronous() const noexcept;  // type 1..240
+  bool valid() const noexcept { return (od_.value<std::uint32_t>(cob_) & kPdoNotValid) == 0; }
+  std::uint32_t cob_id() const noexcept {  // the 11-bit CAN id
+    return od_.value<std::uint32_t>(cob_) & 0x7FFu;
+  }
+  std::uint8_t transmission_type() const noexcept { return od_.value<std::uint8_t>(type_); }
+  bool synchronous() const noexcept {  // type 1..240
+    const std::uint8_t t = transmission_type();
+    return t >= 1 && t <= 240;
+  }
   // The mapped length in bytes (0 when the mapping does not resolve). Real-time safe.
   std::uint8_t mapped_bytes() const noexcept;
+  // The mapping record as it stands: sub0, and entry k (1..8; 0 outside). Real-time safe.
+  std::uint8_t mapping_count() const noexcept;
+  std::uint32_t mapping_entry(std::uint8_t k) const noexcept;
 
   // The NMT state's say on remapping: false outside pre-operational (writes to the mapping
   // record then fail with 0x08000022). Default true. Real-time safe.
@@ -127,18 +135,30 @@ class Pdo {
     std::uint16_t index = 0;
     std::uint8_t subindex = 0;
     std::uint8_t bytes = 0;
+    ObjectDictionary::Handle value;  // the mapped object's
   };
   struct Resolved {
     std::uint8_t count = 0;
     std::uint8_t bytes = 0;
     Mapped entry[kPdoMaxEntries];
   };
-  // The current mapping, checked as a sub0 write would be. Real-time safe.
-  bool resolve(Resolved& r) const noexcept;
+  // The current mapping, checked as a sub0 write would be; null when it does not resolve. The
+  // answer is kept for as long as the mapping record and the dictionary's entries stay as they
+  // were (a PDO's mapping is read every cycle and changes only by remapping). Real-time safe.
+  const Resolved* resolve() const noexcept;
 
   ObjectDictionary& od_;
 
  private:
+  struct ResolveCache {
+    bool filled = false;
+    bool ok = false;
+    std::size_t entries = 0;  // the dictionary's entry count
+    std::uint8_t count = 0;   // mapping sub0
+    std::uint32_t raw[kPdoMaxEntries] = {};
+    Resolved resolved;
+  };
+
   // 0, or why `entry` cannot be mapped into this PDO (0x06020000, 0x06040041).
   std::uint32_t check_entry(std::uint32_t entry, Mapped* out) const noexcept;
   static std::uint32_t on_communication_write(void* self, const ObjectDictionary& od,
@@ -151,6 +171,10 @@ class Pdo {
   std::uint16_t comm_;
   std::uint16_t map_;
   bool remapping_allowed_ = true;
+  // The records' entries, found once (the constructor creates them).
+  ObjectDictionary::Handle cob_, type_, count_;
+  ObjectDictionary::Handle entry_[kPdoMaxEntries];
+  mutable ResolveCache cache_;
 };
 
 // A transmit PDO: the device samples its mapped objects and sends them.

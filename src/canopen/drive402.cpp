@@ -331,18 +331,6 @@ std::uint16_t Drive402::statusword() const noexcept {
   return sw;
 }
 
-TorqueMode Drive402::torque_mode() const noexcept {
-  switch (state_) {
-    case DriveState::kOperationEnabled:
-      return TorqueMode::kFollowTarget;
-    case DriveState::kQuickStopActive:
-    case DriveState::kFaultReactionActive:
-      return TorqueMode::kRampToZero;
-    default:
-      return TorqueMode::kOff;
-  }
-}
-
 // ---- master side ----
 
 MasterStep Drive402Master::next(std::uint16_t statusword, DriveGoal goal) noexcept {

@@ -417,6 +417,13 @@ DriveDevice::DriveDevice(const DriveDeviceConfig& c)
     hook(obj::kConsumerHeartbeat, s, &DriveDevice::on_consumer_write);
   hook(obj::kSyncCobId, 0, &DriveDevice::on_sync_cob_write);
   has_max_torque_ = od_.find(obj::kMaxTorque, 0) != nullptr;
+  const auto at = [this](std::uint16_t index) { return od_.handle(index, 0); };
+  e_ = Entries{
+      at(obj::kControlword),    at(obj::kStatusword),          at(obj::kModes),
+      at(obj::kModesDisplay),   at(obj::kErrorCode),           at(obj::kErrorRegister),
+      at(obj::kVelocityActual), at(obj::kTargetTorque),        at(obj::kTorqueOffset),
+      at(obj::kMaxTorque),      at(obj::kTorqueActual),        at(obj::kTorqueSlope),
+      at(obj::kTargetVelocity), at(obj::kProfileAcceleration), at(obj::kProfileDeceleration)};
 }
 
 // ---- write hooks (SDO writes; RPDO writes bypass them: apply_rpdo()) ----
@@ -551,6 +558,7 @@ bool DriveDevice::power_on(std::int64_t now_ns) noexcept {
 }
 
 void DriveDevice::initialise(std::int64_t now_ns, bool application) noexcept {
+  dirty_ = true;
   if (application) {
     // Reset application: the whole dictionary and the drive back to power on.
     od_.restore_defaults();
@@ -639,6 +647,7 @@ void DriveDevice::on_frame(const can::Frame& f, std::int64_t now_ns) noexcept {
   }
   const bool operational = nmt_.state() == NmtState::kOperational;
   if (f.id == kNmtCobId) {
+    dirty_ = true;
     handle_nmt(f, now_ns);
   } else if (f.id == kSyncCobId) {
     if (operational)
@@ -649,6 +658,7 @@ void DriveDevice::on_frame(const can::Frame& f, std::int64_t now_ns) noexcept {
   } else if (f.id == sdo_.request_id()) {
     can::Frame response;
     if (nmt_.allows(NmtService::kSdo)) {
+      dirty_ = true;  // a write may change what update() reads
       if (foreign_request(f, response) || sdo_.on_frame(f, now_ns, response)) {
         // An expedited upload of 0x6061:00 (CiA 301: ccs 2, 0x40) answered with one byte
         // (0x4F) holding 10.
@@ -701,7 +711,10 @@ void DriveDevice::handle_rpdo(const can::Frame& f) noexcept {
     }
     if (s == PdoStatus::kOk) {
       rpdo_length_bad_[i] = false;
-      if (!r.synchronous()) apply_rpdo(i);  // event-driven: acts on reception
+      if (!r.synchronous()) {  // event-driven: acts on reception
+        dirty_ = true;
+        apply_rpdo(i);
+      }
     }
     return;  // one RPDO per COB-ID (not valid ones included)
   }
@@ -709,16 +722,16 @@ void DriveDevice::handle_rpdo(const can::Frame& f) noexcept {
 }
 
 void DriveDevice::apply_rpdo(std::size_t i) noexcept {
-  const std::uint16_t map = rpdo_[i].mapping_index();
-  const std::uint8_t n = od_.value<std::uint8_t>(map, 0);
+  const Rpdo& r = rpdo_[i];
+  const std::uint8_t n = r.mapping_count();
   for (std::uint8_t k = 1; k <= n && k <= kPdoMaxEntries; ++k) {
-    const auto index = static_cast<std::uint16_t>(od_.value<std::uint32_t>(map, k) >> 16);
+    const auto index = static_cast<std::uint16_t>(r.mapping_entry(k) >> 16);
     if (index == obj::kControlword) {
-      (void)drive_.on_controlword(od_.value<std::uint16_t>(obj::kControlword, 0));
+      (void)drive_.on_controlword(od_.value<std::uint16_t>(e_.controlword));
     } else if (index == obj::kModes) {
-      if (!drive_.set_mode(od_.value<std::int8_t>(obj::kModes, 0))) {
+      if (!drive_.set_mode(od_.value<std::int8_t>(e_.modes))) {
         ++counters_.rpdo_refused_values;
-        (void)od_.set<std::int8_t>(obj::kModes, 0, drive_.mode());  // revert
+        (void)od_.set<std::int8_t>(e_.modes, drive_.mode());  // revert
       }
     }
   }
@@ -729,6 +742,7 @@ void DriveDevice::handle_sync(const can::Frame& f, std::int64_t now_ns) noexcept
     ++counters_.sync_errors;
     return;
   }
+  dirty_ = true;
   // 1. The synchronous RPDOs received since the previous SYNC act now.
   for (std::size_t i = 0; i < kPdoCount; ++i)
     if (rpdo_[i].on_sync()) apply_rpdo(i);
@@ -767,6 +781,7 @@ void DriveDevice::poll(std::int64_t now_ns) noexcept {
 void DriveDevice::set_local_control(bool on, std::int64_t now_ns) noexcept {
   if (on == local_) return;
   local_ = on;
+  dirty_ = true;
   if (on) {
     for (auto& r : rpdo_) r.reset();  // a frame held for the next SYNC is the bus's: dropped
   }
@@ -779,9 +794,10 @@ bool DriveDevice::local_command(std::uint16_t controlword, std::int16_t target_p
                                 std::int64_t now_ns) noexcept {
   if (!local_ || nmt_.state() == NmtState::kInitialisation) return false;
   now_ns_ = now_ns;
+  dirty_ = true;
   // As apply_rpdo() after an RPDO1 (0x6040, 0x6071) was unpacked at a SYNC.
-  (void)od_.set<std::uint16_t>(obj::kControlword, 0, controlword);
-  (void)od_.set<std::int16_t>(obj::kTargetTorque, 0, target_permille);
+  (void)od_.set<std::uint16_t>(e_.controlword, controlword);
+  (void)od_.set<std::int16_t>(e_.target_torque, target_permille);
   (void)drive_.on_controlword(controlword);
   update(now_ns);
   return true;
@@ -791,7 +807,8 @@ bool DriveDevice::local_mode(std::int8_t mode, std::int64_t now_ns) noexcept {
   if (!local_ || nmt_.state() == NmtState::kInitialisation) return false;
   if (!drive_.set_mode(mode)) return false;
   now_ns_ = now_ns;
-  (void)od_.set<std::int8_t>(obj::kModes, 0, mode);
+  dirty_ = true;
+  (void)od_.set<std::int8_t>(e_.modes, mode);
   update(now_ns);
   return true;
 }
@@ -815,16 +832,17 @@ std::uint16_t DriveDevice::statusword() const noexcept {
 void DriveDevice::set_actual(double speed_radps, double torque_nm) noexcept {
   std::int32_t v = 0;
   if (round_saturate(speed_radps * counts_per_radps_, v)) ++counters_.velocity_saturations;
-  (void)od_.set<std::int32_t>(obj::kVelocityActual, 0, v);
+  (void)od_.set<std::int32_t>(e_.velocity_actual, v);
   std::int16_t t = 0;
   if (round_saturate(torque_nm / nm_per_permille_, t)) ++counters_.torque_saturations;
-  (void)od_.set<std::int16_t>(obj::kTorqueActual, 0, t);
+  (void)od_.set<std::int16_t>(e_.torque_actual, t);
 }
 
 void DriveDevice::raise_fault(std::uint16_t code, std::int64_t now_ns,
                               const std::array<std::uint8_t, 5>& manufacturer) noexcept {
   if (code == emcy_code::kNoError) return;
   now_ns_ = now_ns;
+  dirty_ = true;
   update_command(now_ns);  // the ramp starts from the command in force until now
   (void)drive_.on_fault(code);
   faulted_ = true;
@@ -835,6 +853,11 @@ void DriveDevice::raise_fault(std::uint16_t code, std::int64_t now_ns,
 }
 
 void DriveDevice::update(std::int64_t now_ns) noexcept {
+  // Nothing that update_command() and publish() read has changed since they last ran (every path
+  // that changes it marks the device dirty first), and no ramp runs on the time: running them
+  // again would leave everything as it is.
+  if (!dirty_ && !ramping_ && drive_.torque_mode() != TorqueMode::kRampToZero) return;
+  dirty_ = false;
   update_command(now_ns);
   publish();
 }
@@ -855,10 +878,10 @@ void DriveDevice::update_command(std::int64_t now_ns) noexcept {
         return;
       }
       // T = clamp(target + offset, ±max) ‰ of the rated torque.
-      const std::int32_t sum = std::int32_t{od_.value<std::int16_t>(obj::kTargetTorque, 0)} +
-                               std::int32_t{od_.value<std::int16_t>(obj::kTorqueOffset, 0)};
+      const std::int32_t sum = std::int32_t{od_.value<std::int16_t>(e_.target_torque)} +
+                               std::int32_t{od_.value<std::int16_t>(e_.torque_offset)};
       const std::int32_t max =
-          has_max_torque_ ? std::int32_t{od_.value<std::uint16_t>(obj::kMaxTorque, 0)} : 32767;
+          has_max_torque_ ? std::int32_t{od_.value<std::uint16_t>(e_.max_torque)} : 32767;
       const std::int32_t permille = std::clamp(sum, -max, max);
       limited_ = permille != sum;
       command_nm_ = permille * nm_per_permille_;
@@ -871,8 +894,7 @@ void DriveDevice::update_command(std::int64_t now_ns) noexcept {
         ramp_start_ns_ = now_ns;
       }
       // |T(t)| = |T0| - slope · (t - t0), slope = 0x6087 ‰/s of the rated torque.
-      const double slope_nm_per_s =
-          od_.value<std::uint32_t>(obj::kTorqueSlope, 0) * nm_per_permille_;
+      const double slope_nm_per_s = od_.value<std::uint32_t>(e_.torque_slope) * nm_per_permille_;
       const double elapsed_s = std::max<std::int64_t>(now_ns - ramp_start_ns_, 0) * 1e-9;
       const double left =
           slope_nm_per_s > 0.0 ? std::abs(ramp_from_nm_) - slope_nm_per_s * elapsed_s : 0.0;
@@ -897,24 +919,20 @@ void DriveDevice::update_command(std::int64_t now_ns) noexcept {
 
 // ---- the velocity modes ----
 
-bool DriveDevice::speed_mode() const noexcept {
-  const std::int8_t m = drive_.mode_display();
-  return drive_.torque_mode() == TorqueMode::kFollowTarget && (m == kModeCsv || m == kModePv);
-}
-
 double DriveDevice::speed_mode_torque(double speed_radps, std::int64_t now_ns) noexcept {
   if (!speed_mode()) {
+    dirty_ = dirty_ || speed_active_;  // publish() reads it
     speed_active_ = false;
     return command_nm_;
   }
   now_ns_ = now_ns;
+  dirty_ = true;                              // the speed loop steps
   const double unit = velocity_unit_radps();  // rad/s per 0x606C count
   const auto u16 = [this](std::uint16_t index) { return od_.value<std::uint16_t>(index, 0); };
-  const auto u32 = [this](std::uint16_t index) { return od_.value<std::uint32_t>(index, 0); };
-  const double target = od_.value<std::int32_t>(obj::kTargetVelocity, 0) * unit;
+  const double target = od_.value<std::int32_t>(e_.target_velocity) * unit;
   std::int64_t dt = now_ns - speed_step_ns_;
   const double max_permille =
-      has_max_torque_ ? static_cast<double>(od_.value<std::uint16_t>(obj::kMaxTorque, 0)) : 32767.0;
+      has_max_torque_ ? static_cast<double>(od_.value<std::uint16_t>(e_.max_torque)) : 32767.0;
   (void)speed_loop_.set_torque_limit(max_permille * nm_per_permille_);  // before a reset's preset
   if (!speed_active_) {
     // Entering a velocity mode: bumpless from the torque in force, the profile from the speed.
@@ -931,8 +949,8 @@ double DriveDevice::speed_mode_torque(double speed_radps, std::int64_t now_ns) n
   double reference = target;  // CSV: 0x60FF as received
   if (drive_.mode_display() == kModePv) {
     // PV: 0x60FF through the profile at 0x6083 / 0x6084 (0x606C units per second).
-    const VelocityProfileConfig limits{u32(obj::kProfileAcceleration) * unit,
-                                       u32(obj::kProfileDeceleration) * unit};
+    const VelocityProfileConfig limits{od_.value<std::uint32_t>(e_.profile_acceleration) * unit,
+                                       od_.value<std::uint32_t>(e_.profile_deceleration) * unit};
     if (limits.acceleration_radps2 != profile_.limits().acceleration_radps2 ||
         limits.deceleration_radps2 != profile_.limits().deceleration_radps2)
       (void)profile_.set_limits(limits);  // refused (kept) when 0
@@ -959,10 +977,10 @@ void DriveDevice::publish() noexcept {
   if (!speed_active_) signals_.target_reached = signals_.speed_zero = false;
   drive_.set_signals(signals_);
   const std::uint16_t sw = statusword();
-  (void)od_.set<std::uint16_t>(obj::kStatusword, 0, sw);
-  (void)od_.set<std::int8_t>(obj::kModesDisplay, 0, drive_.mode_display());
-  (void)od_.set<std::uint16_t>(obj::kErrorCode, 0, drive_.error_code());
-  (void)od_.set<std::uint8_t>(obj::kErrorRegister, 0, error_register_);
+  (void)od_.set<std::uint16_t>(e_.statusword, sw);
+  (void)od_.set<std::int8_t>(e_.modes_display, drive_.mode_display());
+  (void)od_.set<std::uint16_t>(e_.error_code, drive_.error_code());
+  (void)od_.set<std::uint8_t>(e_.error_register, error_register_);
 
   if (nmt_.state() != NmtState::kOperational) return;
   // Event-driven TPDOs: on entering operational, and on a change of the statusword.

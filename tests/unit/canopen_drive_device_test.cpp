@@ -481,6 +481,48 @@ TEST_F(DriveDeviceTest, QuickStopRampsThenDisablesOrHoldsByOptionCode) {
   EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 10.0);
 }
 
+// What the device publishes follows what changed, however often it is polled: the warning bit
+// from the next poll on, an RPDO's target only at the SYNC after it (not at the polls between),
+// an SDO write at once, and nothing else moves while nothing changes.
+TEST_F(DriveDeviceTest, PublishesWhatChangedAtTheNextPollOrFrameAndNothingElse) {
+  power_on();
+  enable(100);
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 2.0);
+  const auto published_statusword = [this] {
+    const Bytes r = sdo({0x40, 0x41, 0x60, 0x00, 0, 0, 0, 0});
+    return r.size() == 8 ? static_cast<std::uint16_t>(r[4] | r[5] << 8) : std::uint16_t{0xFFFF};
+  };
+  EXPECT_EQ(published_statusword(), 0x1237);
+  dev->set_warning(true);
+  EXPECT_EQ(dev->statusword(), 0x1237);  // from the next poll
+  t += 10 * kMs;
+  dev->poll(t);
+  EXPECT_EQ(dev->statusword(), 0x12B7);  // bit 7
+  EXPECT_EQ(published_statusword(), 0x12B7);
+  dev->set_warning(false);
+  send(0x77F, {0x05});  // another node's heartbeat: not the device's to act on, but a frame
+  EXPECT_EQ(dev->statusword(), 0x1237);
+
+  rpdo1(0x0F, 300);  // held until the SYNC
+  for (int i = 0; i < 3; ++i) {
+    t += 10 * kMs;
+    dev->poll(t);
+    EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 2.0);
+  }
+  EXPECT_EQ(sync_statusword(), 0x1237);
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 6.0);
+  sdo_ok({0x2B, 0x72, 0x60, 0x00, 0xC8, 0x00, 0, 0});  // max torque 200 per mille: at once
+  EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 4.0);
+  EXPECT_EQ(dev->statusword(), 0x1A37);  // bit 11: the limit acts
+  for (int i = 0; i < 3; ++i) {
+    t += 10 * kMs;
+    dev->poll(t);
+    drain();
+    EXPECT_DOUBLE_EQ(dev->torque_command_nm(), 4.0);
+    EXPECT_EQ(dev->statusword(), 0x1A37);
+  }
+}
+
 TEST_F(DriveDeviceTest, MasterHeartbeatLossFaultsTheDriveWithEmcy8130) {
   power_on();
   // 0x1016 sub1: node 0x10, 100 ms.

@@ -210,7 +210,17 @@ class Drive402 {
   // Real-time safe. Torque may act only in Operation enabled.
   bool torque_allowed() const noexcept { return state_ == DriveState::kOperationEnabled; }
   // Real-time safe. What the power stage does now (see the simplifications above).
-  TorqueMode torque_mode() const noexcept;
+  TorqueMode torque_mode() const noexcept {
+    switch (state_) {
+      case DriveState::kOperationEnabled:
+        return TorqueMode::kFollowTarget;
+      case DriveState::kQuickStopActive:
+      case DriveState::kFaultReactionActive:
+        return TorqueMode::kRampToZero;
+      default:
+        return TorqueMode::kOff;
+    }
+  }
   std::uint16_t error_code() const noexcept { return error_code_; }                   // 0x603F
   std::int8_t mode() const noexcept { return mode_; }                                 // 0x6060
   std::int8_t mode_display() const noexcept { return mode_display_; }                 // 0x6061

@@ -305,7 +305,10 @@ class DriveDevice {
   // The torque to apply now (N·m), as of the last time given (see "The torque command").
   double torque_command_nm() const noexcept { return command_nm_; }
   // Operation enabled in CSV (9) or PV (3): the torque is the speed loop's (speed_mode_torque()).
-  bool speed_mode() const noexcept;
+  bool speed_mode() const noexcept {
+    const std::int8_t m = drive_.mode_display();
+    return drive_.torque_mode() == TorqueMode::kFollowTarget && (m == kModeCsv || m == kModePv);
+  }
   // The velocity modes' torque at the shaft's present speed (rad/s), stepping the speed loop
   // (and PV's profile) to now; in effect at once. Call it at the physics rate while
   // speed_mode(). Outside a velocity mode it does nothing and returns torque_command_nm().
@@ -318,7 +321,10 @@ class DriveDevice {
   void raise_fault(std::uint16_t code, std::int64_t now_ns,
                    const std::array<std::uint8_t, 5>& manufacturer = {}) noexcept;
   // Statusword bit 7 (warning). Takes effect at the next on_frame()/poll().
-  void set_warning(bool on) noexcept { signals_.warning = on; }
+  void set_warning(bool on) noexcept {
+    signals_.warning = on;
+    dirty_ = true;
+  }
 
   // ---- local control: the drive's own controller (real-time safe; see "Local control") ----
 
@@ -400,10 +406,19 @@ class DriveDevice {
   void nmt_changed(NmtState before, NmtState after, std::int64_t now_ns) noexcept;
   void set_remapping_allowed(bool allowed) noexcept;
   // Recompute the torque command (and run the stop ramp), then publish the drive's state into
-  // the dictionary and send the event-driven TPDOs.
+  // the dictionary and send the event-driven TPDOs; nothing when nothing they read has changed
+  // since (dirty_) and no ramp runs.
   void update(std::int64_t now_ns) noexcept;
   void update_command(std::int64_t now_ns) noexcept;
   void publish() noexcept;
+
+  // The entries the cyclic path reads and writes, found once (the constructor, once the PDOs
+  // have added theirs). A twin's EDS may lack some: their handles read 0 and write nothing.
+  struct Entries {
+    ObjectDictionary::Handle controlword, statusword, modes, modes_display, error_code,
+        error_register, velocity_actual, target_torque, torque_offset, max_torque, torque_actual,
+        torque_slope, target_velocity, profile_acceleration, profile_deceleration;
+  };
 
   DriveDeviceConfig config_;
   std::vector<std::string> omitted_;  // before od_: build_dictionary fills it
@@ -419,8 +434,13 @@ class DriveDevice {
   Drive402 drive_;
   DriveSignals signals_;
   DriveDeviceCounters counters_;
+  Entries e_;
 
   std::int64_t now_ns_ = 0;  // the time of the call in progress (for the write hooks)
+  // What update() reads may have changed since it last ran: set by every path that changes the
+  // drive's state, its signals, the dictionary (SDO, RPDO, local control), the NMT state or the
+  // speed loop; update() clears it. The timers (poll()) and ignored frames leave it alone.
+  bool dirty_ = true;
   double command_nm_ = 0.0;
   bool has_max_torque_ = true;  // 0x6072 exists (a twin's EDS may lack it: no limit)
   SpeedLoop speed_loop_;

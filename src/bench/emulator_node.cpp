@@ -51,6 +51,7 @@ bool EmulatorNode::any_fault() const noexcept {
 void EmulatorNode::flush(bool withhold_tpdos) noexcept {
   for (std::size_t i = 0; i < count_; ++i) {
     canopen::DriveDevice& d = *machines_[i].device;
+    if (d.pending() == 0) continue;
     const std::uint32_t tpdo = kTpdo1Base + d.config().node_id;
     can::Frame f;
     while (d.pop(f)) {
@@ -119,6 +120,7 @@ void EmulatorNode::on_sync(const can::Frame& f, std::int64_t now_ns) noexcept {
 }
 
 void EmulatorNode::handle(const can::Frame& f, std::int64_t now_ns) noexcept {
+  settled_ns_ = kNotSettled;
   if (f.id == kSyncId) {
     on_sync(f, now_ns);
   } else {
@@ -193,6 +195,8 @@ void EmulatorNode::own_torques(std::int64_t now_ns) noexcept {
 }
 
 void EmulatorNode::poll(std::int64_t now_ns) noexcept {
+  const double t = core_time_s(now_ns);
+  const bool at_time = core_.time() == t;  // the shaft at now already: the poll is settled
   for (std::size_t i = 0; i < count_; ++i) {
     Machine& m = machines_[i];
     m.device->poll(now_ns);
@@ -209,12 +213,13 @@ void EmulatorNode::poll(std::int64_t now_ns) noexcept {
     }
   }
   own_torques(now_ns);
-  core_.advance_to(core_time_s(now_ns));
+  core_.advance_to(t);
   stats_.output_overflows = 0;
   for (std::size_t i = 0; i < count_; ++i) {
     stats_.output_overflows += machines_[i].device->counters().output_overflows;
   }
   flush(false);
+  settled_ns_ = at_time ? now_ns : kNotSettled;
 }
 
 }  // namespace wtsim::bench

@@ -687,5 +687,83 @@ TEST(EmulatorNodeSpeedLoop, CsvBringsTheShaftFromRestToTheTargetVelocity) {
   EXPECT_EQ(node.stats().watchdog_trips, 0u);
 }
 
+// pump() is handle() and poll() for each frame, then poll() once more, except when that last poll
+// would be a second one at the same time with the shaft there already (settled): the node run by
+// pump() and one run by hand, with every poll, stay exactly alike. In CSV the drive's speed loop
+// reads the shaft's speed at each poll: a frame between the SYNCs (a heartbeat, at a time the
+// shaft has not reached) leaves a poll that is not settled, and the last one must be made.
+TEST(EmulatorNodeSpeedLoop, PumpIsHandleThenPollLeavingOutOnlyASettledRepeat) {
+  config::Scenario s = config::load_scenario(source("config/scenarios/table1.yaml"));
+  emulator::EmulatorConfig ec = sim::emulator_config(s, sim::initial_operating_point(s));
+  ec.initial_speed_radps = 0.0;
+  struct Side {
+    Side(const config::Scenario& sc, const emulator::EmulatorConfig& c)
+        : core(c),
+          drive(bench::emulated_device_config(sc.can.drive, sc.can.master_node, 0, std::nullopt,
+                                              c.inertia_kgm2)),
+          node(core, drive, nullptr, bus.drive(), 0) {}
+    void drain() {
+      can::Frame f;
+      std::int64_t rx = 0;
+      while (bus.controller().receive(f, 0, rx) == can::RecvStatus::kMessage) sent.push_back(f.id);
+    }
+    emulator::EmulatorCore core;
+    canopen::DriveDevice drive;
+    can::InProcessFrameBus bus;
+    bench::EmulatorNode node;
+    std::vector<std::uint32_t> sent;
+  };
+  Side pumped(s, ec), by_hand(s, ec);
+  std::int64_t now = 0;
+  pumped.node.power_on(now);
+  by_hand.node.power_on(now);
+  auto send = [&](std::uint32_t id, std::initializer_list<std::uint8_t> b) {
+    can::Frame out;
+    out.id = id;
+    out.len = static_cast<std::uint8_t>(b.size());
+    std::size_t i = 0;
+    for (const std::uint8_t x : b) out.data[i++] = x;
+    ASSERT_EQ(pumped.bus.controller().send(out), can::SendStatus::kOk);
+    EXPECT_EQ(pumped.node.pump(now, [&] { return now; }), 1);
+    by_hand.node.handle(out, now);
+    by_hand.node.poll(now);
+    pumped.drain();
+    by_hand.drain();
+  };
+  auto alike = [&](int k) {
+    ASSERT_EQ(pumped.core.speed(), by_hand.core.speed()) << k;
+    ASSERT_EQ(pumped.core.time(), by_hand.core.time()) << k;
+    ASSERT_EQ(pumped.core.drive_torque(), by_hand.core.drive_torque()) << k;
+    ASSERT_EQ(pumped.drive.torque_command_nm(), by_hand.drive.torque_command_nm()) << k;
+    ASSERT_EQ(pumped.drive.statusword(), by_hand.drive.statusword()) << k;
+    ASSERT_EQ(pumped.sent, by_hand.sent) << k;
+  };
+  const auto target =
+      static_cast<std::uint32_t>(std::lround(50.0 / pumped.drive.velocity_unit_radps()));
+  send(0x601, {0x2F, 0x60, 0x60, 0x00, 9, 0, 0, 0});  // CSV
+  send(0x601, {0x23, 0xFF, 0x60, 0x00, static_cast<std::uint8_t>(target),
+               static_cast<std::uint8_t>(target >> 8), static_cast<std::uint8_t>(target >> 16),
+               static_cast<std::uint8_t>(target >> 24)});
+  send(0x000, {0x01, 0x01});
+  for (int k = 0; k < 100; ++k) {
+    const std::uint16_t cw = k == 0 ? 0x06 : k == 1 ? 0x07 : 0x0F;
+    send(0x080, {});  // the shaft is advanced to the SYNC: the polls after it are settled
+    send(0x201, {static_cast<std::uint8_t>(cw), 0, 0, 0});
+    alike(k);
+    now += 10 * kMs;
+    send(0x710, {0x05});  // a heartbeat before any poll at this time: not settled
+    alike(k);
+    for (int i = 0; i < 2; ++i) {  // the timers between the SYNCs, at 10 ms
+      now += 10 * kMs;
+      pumped.node.poll(now);
+      by_hand.node.poll(now);
+    }
+    now += 10 * kMs;
+    alike(k);
+  }
+  EXPECT_TRUE(pumped.drive.speed_mode());
+  EXPECT_GT(pumped.core.speed(), 10.0);
+}
+
 }  // namespace
 }  // namespace wtsim

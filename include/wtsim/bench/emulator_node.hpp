@@ -76,11 +76,18 @@ class EmulatorNode {
       handle(f, clock());
       ++n;
     }
-    poll(clock());
+    // handle() has just polled: at the same time (virtual time) and settled, a poll again would
+    // leave everything as it is.
+    const std::int64_t now_ns = clock();
+    if (n == 0 || settled_ns_ != now_ns) poll(now_ns);
     return n;
   }
   void handle(const can::Frame& f, std::int64_t now_ns) noexcept;
-  // The devices' timers, the watchdog, their own torque; frames out.
+  // The devices' timers, the watchdog, their own torque; frames out. Found the shaft at now_ns
+  // already (the frame before it advanced it there), a poll is settled: one more at the same
+  // time, with nothing in between, changes nothing (each device's timers fired, its state
+  // published; its own torque set from the same speed; the shaft at that time already), and
+  // pump() leaves it out.
   void poll(std::int64_t now_ns) noexcept;
 
   // The device time of the core's t = 0: SYNCs before it leave the shaft alone (it is sampled,
@@ -143,6 +150,7 @@ class EmulatorNode {
   void find_epoch(std::int64_t now_ns) noexcept;
 
   static constexpr std::int64_t kNoEpoch = INT64_MAX;
+  static constexpr std::int64_t kNotSettled = INT64_MIN;
   static constexpr double kNothingScheduled = 1e12;  // s: the schedule's epoch while unknown
   static constexpr std::int64_t kEpochConfirmNs = 1'000'000'000;
   bool runs_ = false;
@@ -159,6 +167,7 @@ class EmulatorNode {
   std::array<Machine, 2> machines_{};
   std::size_t count_ = 0;
   std::int64_t watchdog_ns_ = 0;
+  std::int64_t settled_ns_ = kNotSettled;  // the time of the last poll when settled, until next
   EmulatorNodeStats stats_;
 };
 

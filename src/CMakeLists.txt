@@ -78,6 +78,12 @@ add_library(wtsim_canopen STATIC
   canopen/drive402.cpp
   canopen/drive_device.cpp
   canopen/master.cpp
+  canopen/master_config.cpp
+  canopen/master_describe.cpp
+  canopen/master_startup.cpp
+  canopen/master_supervision.cpp
+  canopen/master_cycle.cpp
+  canopen/master_speed.cpp
   canopen/speed_loop.cpp
   canopen/probe.cpp
   canopen/candump.cpp

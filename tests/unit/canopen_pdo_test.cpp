@@ -379,6 +379,8 @@ TEST_F(canopen_pdo, CyclicPathsDoNotAllocate) {
   int sent = 0;
   test::AllocationGuard guard;
   for (int k = 0; k < 100; ++k) {
+    // The mapping changed now and then (its count, by the device's own code): resolved again.
+    if (k % 10 == 0) (void)od.set<std::uint8_t>(0x1A00, 0, k % 20 == 0 ? 2 : 3);
     sent += tpdo.on_sync(out) ? 1 : 0;
     sent += tpdo.pack(out) == PdoStatus::kOk ? 1 : 0;
     (void)rpdo.on_frame(in);

@@ -5,8 +5,13 @@ include(GoogleTest)
 # about a third of the time of -O2 -g (4.5 s against 13.9 s of CPU for canopen_master_test.cpp),
 # with line tables for a failure's backtrace. The code under test, in the libraries and programs,
 # keeps the preset's flags.
+#
+# The test programs are unity builds, 8 sources to a compilation: GoogleTest's, Eigen's and the
+# layers' headers are then parsed once for 8 files, not once for each (the unit tests' objects:
+# 6.9 s against 26 s for 8 of them). Names the files share are defined once, in support/common.hpp.
 function(wtsim_test_code target)
   target_compile_options(${target} PRIVATE -Og -g1)
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 endfunction()
 
 add_library(wtsim_test_support STATIC support/alloc_counter.cpp)
@@ -61,6 +66,9 @@ add_executable(wtsim_unit_tests
 )
 target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 wtsim_test_code(wtsim_unit_tests)
+# Its own EDS reader, written from CiA 306 apart from canopen::Eds, has the same names.
+set_source_files_properties(unit/canopen_published_eds_test.cpp PROPERTIES
+                            SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
                       wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
 # The operator page's data (built with the real-time programs).

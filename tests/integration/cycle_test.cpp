@@ -9,6 +9,7 @@
 #include <string>
 
 #include "../support/alloc_counter.hpp"
+#include "common.hpp"
 #include "wtsim/bench/controller_node.hpp"
 #include "wtsim/bench/emulator_node.hpp"
 #include "wtsim/can/in_process_bus.hpp"
@@ -18,8 +19,8 @@
 namespace wtsim {
 namespace {
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
+using test::kTable1;
 
 struct Pair {
   explicit Pair(const config::Scenario& s)

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "../support/process.hpp"
+#include "common.hpp"
 #include "wtsim/config/drive_file.hpp"
 
 namespace {
@@ -20,7 +21,7 @@ using ::testing::AnyOf;
 using ::testing::HasSubstr;
 using wtsim::test::run_process;
 const std::string kEds = std::string(WTSIM_SOURCE_DIR) + "/config/can/wtsim-drive.eds";
-const std::string kAcme = std::string(WTSIM_SOURCE_DIR) + "/config/can/acme-ax35.eds";
+using wtsim::test::kAcme;
 
 std::filesystem::path temp(const std::string& name) {
   return std::filesystem::temp_directory_path() /

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "../support/process.hpp"
+#include "common.hpp"
 
 namespace {
 
@@ -19,7 +20,7 @@ using wtsim::test::run_process;
 using wtsim::test::slurp;
 namespace fs = std::filesystem;
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+using wtsim::test::kTable1;
 const std::vector<std::string> kMismatch = {
     "--set", "plant.delay.k0=3",        "--set", "plant.delay.lambda=0.7",
     "--set", "plant.inertia_kgm2=0.80", "--set", "emulator.faults.drop_feedback_fraction=0.01"};

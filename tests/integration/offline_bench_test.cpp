@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/control/analysis.hpp"
 #include "wtsim/control/telemetry.hpp"
@@ -22,7 +23,7 @@
 namespace wtsim::sim {
 namespace {
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+using test::kTable1;
 
 // The deviations of a run that has them (fails the test otherwise).
 const Deviations& dev(const RunResult& r) {

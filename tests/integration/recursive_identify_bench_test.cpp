@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/ident/identify.hpp"
@@ -21,7 +22,7 @@
 namespace wtsim {
 namespace {
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+using test::kTable1;
 
 std::vector<ident::CycleSample> bench_samples(double duration_s) {
   const config::Scenario sc = config::load_scenario(

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/control/telemetry.hpp"
@@ -32,7 +33,7 @@
 namespace wtsim {
 namespace {
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+using test::kTable1;
 
 const std::vector<std::string> kBench = {"emulator.faults.drop_feedback_fraction=0.01"};
 const std::vector<std::string> kMismatchedPlant = {"plant.inertia_kgm2=0.8", "plant.delay.k0=3",

@@ -8,12 +8,13 @@
 #include <nlohmann/json.hpp>
 
 #include "../support/process.hpp"
+#include "common.hpp"
 
 namespace {
 
 using ::testing::HasSubstr;
+using wtsim::test::kTable1;
 using wtsim::test::run_process;
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
 
 TEST(SimulateCli, JsonKeys) {
   const auto r = run_process({WTSIM_BIN, "simulate", kTable1, "--set", "duration_s=30", "--json"});

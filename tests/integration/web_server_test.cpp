@@ -34,6 +34,7 @@
 #include <utility>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/config/scenario.hpp"
 #include "wtsim/web/live.hpp"
 #include "wtsim/web/server.hpp"
@@ -46,7 +47,7 @@ using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+using test::kTable1;
 
 // --- A tiny HTTP/1.1 client on POSIX sockets ---------------------------------------------------
 

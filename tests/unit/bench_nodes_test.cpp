@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/bench/bus_config.hpp"
 #include "wtsim/bench/controller_node.hpp"
 #include "wtsim/bench/emulator_node.hpp"
@@ -31,7 +32,7 @@
 namespace wtsim {
 namespace {
 
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
 constexpr std::uint16_t kEmcyRpdoTimeout = 0x8250;   // CiA 301: RPDO timeout
 constexpr std::uint16_t kEmcyHeartbeat = 0x8130;     // CiA 301: life guard / heartbeat error
 constexpr std::uint8_t kErrRegGeneric = 0x01;        // CiA 301 0x1001 bit 0

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "common.hpp"
 
 namespace wtsim::canopen {
 namespace {
@@ -28,7 +29,7 @@ using test::Bytes;
 using test::bytes;
 using test::frame;
 
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
 struct Sent {
   std::uint32_t id;
   Bytes data;

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/canopen/drive_device.hpp"
 #include "wtsim/canopen/eds.hpp"
 #include "wtsim/config/drive_file.hpp"
@@ -37,7 +38,7 @@ using canopen::EntrySpec;
 using canopen::ObjectDictionary;
 using canopen::ObjectType;
 
-const std::string kSource = WTSIM_SOURCE_DIR;
+using test::kSource;
 
 std::string hex(std::uint32_t v) {
   char b[16];
@@ -49,11 +50,7 @@ std::string where(std::uint16_t index, std::uint8_t sub) {
   return hex(index) + "sub" + std::to_string(sub);
 }
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += "\n  " + x;
-  return s;
-}
+using test::joined;
 
 // The current value of an integer entry, from its little-endian bytes (sign-extended).
 std::int64_t stored(const ObjectDictionary& od, std::uint16_t index, std::uint8_t sub,
@@ -310,7 +307,7 @@ TEST(CanopenEdsReader, ReadsBackWhatTheWriterWrites) {
 
 // ---- the third-party EDS ----
 
-const std::string kAcme = kSource + "/config/can/acme-ax35.eds";
+using test::kAcme;
 
 TEST(CanopenEdsReader, AcmeDeviceInfo) {
   const Eds eds = canopen::load_eds(kAcme);

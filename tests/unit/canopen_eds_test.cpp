@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/canopen/pdo.hpp"
 
 namespace wtsim::canopen {
@@ -78,15 +79,7 @@ std::string hex4(unsigned v) {
   return b;
 }
 
-EntrySpec spec(std::string name, DataType t, Access a, std::int64_t def, bool mappable = false) {
-  EntrySpec s;
-  s.name = std::move(name);
-  s.type = t;
-  s.access = a;
-  s.default_value = def;
-  s.pdo_mappable = mappable;
-  return s;
-}
+using test::spec;
 
 struct Drive {
   static constexpr std::uint8_t kNode = 3;

@@ -10,6 +10,7 @@
 
 #include "../support/alloc_counter.hpp"
 #include "../support/frames.hpp"
+#include "common.hpp"
 #include "wtsim/canopen/heartbeat.hpp"
 
 namespace wtsim::canopen {
@@ -19,7 +20,7 @@ using test::Bytes;
 using test::bytes;
 using test::frame;
 
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
 
 TEST(canopen_HeartbeatCodec, FramesByteExact) {
   struct Row {

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "common.hpp"
 
 namespace wtsim::canopen {
 namespace {
@@ -29,7 +30,7 @@ using test::frame;
 
 using ::testing::HasSubstr;
 using Bytes = std::vector<std::uint8_t>;
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
 constexpr std::int64_t kCycle = 40 * kMs;
 
 // Statuswords as a CST drive sends them (bit 4 voltage enabled, bit 9 remote, bit 12 "drive

@@ -1,3 +1,4 @@
+#include "common.hpp"
 #include "wtsim/canopen/object_dictionary.hpp"
 
 #include <gtest/gtest.h>
@@ -10,14 +11,7 @@
 namespace wtsim::canopen {
 namespace {
 
-EntrySpec spec(std::string name, DataType t, Access a, std::int64_t def = 0) {
-  EntrySpec s;
-  s.name = std::move(name);
-  s.type = t;
-  s.access = a;
-  s.default_value = def;
-  return s;
-}
+using test::spec;
 
 std::vector<std::uint8_t> le(std::initializer_list<std::uint8_t> b) {
   return b;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "common.hpp"
 #include "wtsim/canopen/sdo.hpp"
 
 namespace wtsim::canopen {
@@ -20,25 +21,18 @@ using test::Bytes;
 using test::bytes;
 using test::frame;
 
-EntrySpec spec(std::string name, DataType t, Access a, bool mappable) {
-  EntrySpec s;
-  s.name = std::move(name);
-  s.type = t;
-  s.access = a;
-  s.pdo_mappable = mappable;
-  return s;
-}
+using test::spec;
 
 ObjectDictionary drive_objects() {
   ObjectDictionary od(1);
   add_identity_objects(od, {0x00020192, 1, 2, 3, 4, "drive"});
-  od.add_var(0x1017, spec("Producer heartbeat time", DataType::kUnsigned16, Access::kRw, false));
-  od.add_var(0x2005, spec("Mappable u32", DataType::kUnsigned32, Access::kRw, true));
-  od.add_var(0x6040, spec("Controlword", DataType::kUnsigned16, Access::kRww, true));
-  od.add_var(0x6041, spec("Statusword", DataType::kUnsigned16, Access::kRo, true));
-  od.add_var(0x606C, spec("Velocity actual value", DataType::kInteger32, Access::kRo, true));
-  od.add_var(0x6071, spec("Target torque", DataType::kInteger16, Access::kRww, true));
-  od.add_var(0x6077, spec("Torque actual value", DataType::kInteger16, Access::kRo, true));
+  od.add_var(0x1017, spec("Producer heartbeat time", DataType::kUnsigned16, Access::kRw, 0, false));
+  od.add_var(0x2005, spec("Mappable u32", DataType::kUnsigned32, Access::kRw, 0, true));
+  od.add_var(0x6040, spec("Controlword", DataType::kUnsigned16, Access::kRww, 0, true));
+  od.add_var(0x6041, spec("Statusword", DataType::kUnsigned16, Access::kRo, 0, true));
+  od.add_var(0x606C, spec("Velocity actual value", DataType::kInteger32, Access::kRo, 0, true));
+  od.add_var(0x6071, spec("Target torque", DataType::kInteger16, Access::kRww, 0, true));
+  od.add_var(0x6077, spec("Torque actual value", DataType::kInteger16, Access::kRo, 0, true));
   return od;
 }
 

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/can/in_process_bus.hpp"
 #include "wtsim/canopen/drive_device.hpp"
 #include "wtsim/canopen/eds.hpp"
@@ -27,9 +28,9 @@
 namespace wtsim::canopen {
 namespace {
 
+using test::kMs;
 using ::testing::HasSubstr;
 using ::testing::Not;
-constexpr std::int64_t kMs = 1'000'000;
 
 std::string source(const std::string& rel) {
   return std::string(WTSIM_SOURCE_DIR) + "/" + rel;

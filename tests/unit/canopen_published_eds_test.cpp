@@ -31,6 +31,7 @@
 #include <utility>
 #include <vector>
 
+#include "common.hpp"
 #include "frames.hpp"
 #include "wtsim/canopen/drive_device.hpp"
 #include "wtsim/config/drive_file.hpp"
@@ -260,7 +261,7 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
-const std::string kSource = WTSIM_SOURCE_DIR;
+using test::kSource;
 const std::string kEdsPath = kSource + "/config/can/wtsim-drive.eds";
 
 // ---- CiA 301 facts, the test's own ----
@@ -617,11 +618,7 @@ std::vector<std::string> bus_vs_eds(const Eds& eds, canopen::DriveDevice& dev,
   return p;
 }
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += "\n  " + x;
-  return s;
-}
+using test::joined;
 
 // ---- the tests ----
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "common.hpp"
 #include "wtsim/canopen/pdo.hpp"
 
 namespace wtsim::canopen {
@@ -22,16 +23,9 @@ using test::bytes;
 using test::frame;
 
 using Bytes = std::vector<std::uint8_t>;
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
 
-EntrySpec spec(std::string name, DataType t, Access a, std::int64_t def = 0) {
-  EntrySpec s;
-  s.name = std::move(name);
-  s.type = t;
-  s.access = a;
-  s.default_value = def;
-  return s;
-}
+using test::spec;
 
 // A "save" signature check on 0x1010 (CiA 301 §7.5.2.13): anything else cannot be stored.
 std::uint32_t store_signature(void*, const ObjectDictionary&, const WriteRequest& w) noexcept {

@@ -14,12 +14,13 @@
 #include <string>
 
 #include "../support/alloc_counter.hpp"
+#include "common.hpp"
 #include "wtsim/canopen/speed_loop.hpp"
 
 namespace wtsim::canopen {
 namespace {
 
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
 constexpr std::int64_t kUs = 1'000;
 constexpr std::int64_t kS = 1'000'000'000;
 
@@ -217,7 +218,7 @@ TEST(canopen_CsvReference, HoldsTheLastValueReceived) {
 
 // The shaft J dω/dt = T − b ω under a torque held over h, integrated exactly (the exponential;
 // b = 0: the straight line), apart from the loop's code.
-struct Shaft {
+struct LoopShaft {
   double j;
   double b;
   double omega = 0.0;
@@ -260,7 +261,7 @@ double pi_step_response(double zeta, double t) {
 // The largest |ω(t_k) − r·y(t_k)| over 0.5 s (63 time constants) of a step r from rest.
 double step_deviation(double zeta, std::int64_t dt, double r) {
   SpeedLoop loop(loop_config(dt, zeta));
-  Shaft shaft{kJ, 0.0};
+  LoopShaft shaft{kJ, 0.0};
   double worst = 0.0;
   for (std::int64_t t = 0; t < kS / 2; t += dt) {
     const double torque = loop.step(r, shaft.omega, dt);
@@ -291,7 +292,7 @@ TEST(canopen_SpeedLoop, SmallStepFollowsTheContinuousClosedForm) {
   // The PI's zero: at ζ = 1 the response overshoots to 1 + e^{−2} at t = 2/ω_c (a loop without
   // it would not overshoot at all).
   SpeedLoop loop(loop_config(40 * kUs));
-  Shaft shaft{kJ, 0.0};
+  LoopShaft shaft{kJ, 0.0};
   double peak = 0.0;
   for (std::int64_t t = 0; t < kS / 2; t += 40 * kUs) {
     shaft.advance(loop.step(r, shaft.omega, 40 * kUs), 40 * kUs);
@@ -304,7 +305,7 @@ TEST(canopen_SpeedLoop, IntegralActionRemovesTheStepErrorUnderFriction) {
   // b = 0.5 N·m·s/rad (b/J = 10/s). Steady state: e = 0 and the torque is the friction's, b·r.
   const std::int64_t dt = 100 * kUs;
   SpeedLoop loop(loop_config(dt));
-  Shaft shaft{kJ, 0.5};
+  LoopShaft shaft{kJ, 0.5};
   const double r = 30.0;
   double torque = 0.0;
   for (std::int64_t t = 0; t < 2 * kS; t += dt) {
@@ -323,7 +324,7 @@ TEST(canopen_SpeedLoop, RampErrorIsZeroOnAnInertiaAndAlphaBOverKiWithFriction) {
   const std::int64_t dt = 100 * kUs;
   for (const double b : {0.0, 0.5}) {
     SpeedLoop loop(loop_config(dt));
-    Shaft shaft{kJ, b};
+    LoopShaft shaft{kJ, b};
     for (std::int64_t t = 0; t < 2 * kS; t += dt) {
       const double ref = alpha * static_cast<double>(t) * 1e-9;
       shaft.advance(loop.step(ref, shaft.omega, dt), dt);
@@ -354,7 +355,7 @@ TEST(canopen_SpeedLoop, TorqueStaysWithinTheLimitAndAntiWindupBoundsTheOvershoot
   const double bound = tmax / kp * std::exp(-2.0);
   for (const double r : {20.0, 200.0, -200.0}) {
     SpeedLoop loop(loop_config(dt, 1.0, tmax));
-    Shaft shaft{kJ, 0.0};
+    LoopShaft shaft{kJ, 0.0};
     double overshoot = -1e9;
     double worst_torque = 0.0;
     int limited_steps = 0;
@@ -380,7 +381,7 @@ TEST(canopen_SpeedLoop, ResetIsBumpless) {
   const std::int64_t dt = 100 * kUs;
   SpeedLoop loop(loop_config(dt, 1.0, 20.0));
   // Run it somewhere first, then switch over at ω = 30 rad/s, T = 3.7 N·m.
-  Shaft shaft{kJ, 0.2};
+  LoopShaft shaft{kJ, 0.2};
   for (int k = 0; k < 1000; ++k) shaft.advance(loop.step(50.0, shaft.omega, dt), dt);
   loop.reset(30.0, 3.7);
   EXPECT_EQ(loop.speed(), 30.0);
@@ -473,7 +474,7 @@ TEST(canopen_SpeedLoop, StepsAsTheSampledLoopOfTheHeader) {
   const std::int64_t dt = static_cast<std::int64_t>(x / kWc * 1e9);  // just below: ns floor
   const double h = static_cast<double>(dt) * 1e-9;
   SpeedLoop loop(loop_config(dt));
-  Shaft shaft{kJ, 0.0};
+  LoopShaft shaft{kJ, 0.0};
   const double kp = 2.0 * kWc * kJ;
   const double ki = kWc * kWc * kJ;
   double w = 0.0, integ = 0.0;  // the recurrence, with ω_ref = 1
@@ -620,7 +621,7 @@ TEST(canopen_SpeedLoop, CyclicCallsDoNotAllocate) {
   CsvReference csv;
   SpeedLoop loop(loop_config(250 * kUs, 1.0, 10.0));
   SpeedStatus status({0.5, 10 * kMs, 0.2, 5 * kMs});
-  Shaft shaft{kJ, 0.1};
+  LoopShaft shaft{kJ, 0.1};
   double sum = 0.0;
   const test::AllocationGuard guard;
   for (int k = 0; k < 20'000; ++k) {

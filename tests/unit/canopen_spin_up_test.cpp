@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "common.hpp"
 #include "wtsim/bench/bus_config.hpp"
 #include "wtsim/bench/controller_node.hpp"
 #include "wtsim/bench/emulator_node.hpp"
@@ -33,7 +34,7 @@
 namespace wtsim {
 namespace {
 
-constexpr std::int64_t kMs = 1'000'000;
+using test::kMs;
 
 struct Logged {
   can::Frame f;

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "common.hpp"
 #include "frames.hpp"
 #include "wtsim/bench/bus_config.hpp"
 #include "wtsim/canopen/drive_device.hpp"
@@ -31,8 +32,8 @@ using test::Bytes;
 using test::bytes;
 using test::frame;
 
-const std::string kSource = WTSIM_SOURCE_DIR;
-const std::string kAcme = kSource + "/config/can/acme-ax35.eds";
+using test::kAcme;
+using test::kSource;
 
 std::shared_ptr<const canopen::Eds> acme() {
   return std::make_shared<const canopen::Eds>(canopen::load_eds(kAcme));

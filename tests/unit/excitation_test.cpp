@@ -3,6 +3,7 @@
 // spectrum (a DFT written here), the window, and the constructor's refusals.
 
 #include "wtsim/control/excitation.hpp"
+#include "common.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -24,7 +25,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kPeriod = 0.04;
+using test::kPeriod;
 
 ExcitationConfig prbs(int order, int hold = 1, double amplitude = 2.0, std::uint32_t seed = 1) {
   ExcitationConfig c;

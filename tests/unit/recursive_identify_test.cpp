@@ -17,6 +17,7 @@
 
 #include "../support/alloc_counter.hpp"
 #include "../support/prbs.hpp"
+#include "common.hpp"
 #include "wtsim/ident/identify.hpp"
 
 namespace wtsim::ident {
@@ -24,14 +25,14 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kPeriod = 0.04;
+using test::kPeriod;
 
 struct Delay {
   int k0 = 3;
   double lambda = 0.7;
 };
 
-struct TruePlant {
+struct ChangingPlant {
   Delay delay;
   double inertia = 0.8;
   double friction = 0.0;
@@ -45,8 +46,8 @@ using test::prbs;  // tests/support/prbs.hpp
 // The plant at the sampling instants in closed form (J omega' = tau - b omega integrated exactly
 // over the two pieces of each period: u_{k-k0-1} for lambda T, then u_{k-k0}), plus a white error
 // of standard deviation sigma on each increment. Commands before the first: 0.
-std::vector<CycleSample> run_plant(const TruePlant& p, const std::vector<double>& u, double w0,
-                                   double sigma = 0.0, std::uint64_t seed = 1) {
+std::vector<CycleSample> run_changing_plant(const ChangingPlant& p, const std::vector<double>& u,
+                                            double w0, double sigma = 0.0, std::uint64_t seed = 1) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 1.0);
   const double j = p.inertia, b = p.friction;
@@ -105,9 +106,9 @@ std::size_t count_rows(const std::vector<CycleSample>& s, int k0_min, int k0_max
 // k0_max - k0 cycles: its rows are then the common ones).
 void check_against_batch(bool friction) {
   SCOPED_TRACE(friction ? "with friction" : "without friction");
-  TruePlant p;
+  ChangingPlant p;
   p.friction = friction ? 0.05 : 0.0;
-  const auto s = run_plant(p, prbs(1500, friction ? 5.0 : 0.0, 2.0, 31), 100.0, 2e-3, 4);
+  const auto s = run_changing_plant(p, prbs(1500, friction ? 5.0 : 0.0, 2.0, 31), 100.0, 2e-3, 4);
   RecursiveOptions ro;
   ro.k0_min = 1;
   ro.k0_max = 6;
@@ -165,7 +166,7 @@ TEST(RecursiveIdentify, WithoutForgettingIsTheBatchOls) {
   check_against_batch(false);
 }
 
-void expect_truth(const RecursiveEstimate& r, const TruePlant& p, double tol) {
+void expect_truth(const RecursiveEstimate& r, const ChangingPlant& p, double tol) {
   ASSERT_TRUE(r.valid);
   EXPECT_EQ(r.k0, p.delay.k0);
   EXPECT_NEAR(r.lambda, p.delay.lambda, tol);
@@ -178,15 +179,16 @@ TEST(RecursiveIdentify, RecoversTheClosedFormPlant) {
   for (const auto& [k0, l] :
        std::vector<std::pair<int, double>>{{3, 0.7}, {1, 0.3}, {8, 0.5}, {4, 0.05}, {2, 0.93}}) {
     SCOPED_TRACE("k0 " + std::to_string(k0) + " lambda " + std::to_string(l));
-    TruePlant p;
+    ChangingPlant p;
     p.delay = {k0, l};
     RecursiveOptions o;
-    expect_truth(run(o, run_plant(p, prbs(1500, 0.0, 2.0, 9), 100.0)), p, 1e-7);
+    expect_truth(run(o, run_changing_plant(p, prbs(1500, 0.0, 2.0, 9), 100.0)), p, 1e-7);
     p.friction = 0.05;
     o.estimate_friction = true;
-    expect_truth(run(o, run_plant(p, prbs(1500, 5.0, 2.0, 10), 100.0)), p, 1e-7);
+    expect_truth(run(o, run_changing_plant(p, prbs(1500, 5.0, 2.0, 10), 100.0)), p, 1e-7);
     // With noise: within the intervals' scale.
-    const RecursiveEstimate r = run(o, run_plant(p, prbs(1500, 5.0, 2.0, 11), 100.0, 2e-3, 3));
+    const RecursiveEstimate r =
+        run(o, run_changing_plant(p, prbs(1500, 5.0, 2.0, 11), 100.0, 2e-3, 3));
     expect_truth(r, p, 0.02);
     EXPECT_LT(std::abs(r.lambda - l), 1.5 * r.lambda_half_width);
     EXPECT_LT(std::abs(r.inertia_kgm2 - p.inertia), 1.5 * r.inertia_half_width);
@@ -195,11 +197,11 @@ TEST(RecursiveIdentify, RecoversTheClosedFormPlant) {
 }
 
 TEST(RecursiveIdentify, LeavesOutHeldLimitedFaultedAndMissingCycles) {
-  TruePlant p;
+  ChangingPlant p;
   p.friction = 0.05;
   RecursiveOptions o;
   o.estimate_friction = true;
-  const auto clean = run_plant(p, prbs(2000, 5.0, 2.0, 12), 100.0);
+  const auto clean = run_changing_plant(p, prbs(2000, 5.0, 2.0, 12), 100.0);
   const std::size_t all = clean.size() - static_cast<std::size_t>(o.k0_max) - 2;
   ASSERT_EQ(count_rows(clean, o.k0_min, o.k0_max), all);
   ASSERT_EQ(run(o, clean).rows, all);
@@ -283,7 +285,7 @@ struct LoadedWindow {
   std::vector<std::size_t> skipped, late;  // slots on the period grid
 };
 
-LoadedWindow loaded_window(const TruePlant& p, const std::vector<double>& u0,
+LoadedWindow loaded_window(const ChangingPlant& p, const std::vector<double>& u0,
                            const std::vector<std::size_t>& skipped,
                            const std::vector<std::size_t>& late, double delta_s, double sigma,
                            std::uint64_t seed) {
@@ -323,7 +325,7 @@ LoadedWindow loaded_window(const TruePlant& p, const std::vector<double>& u0,
 TEST(RecursiveIdentify, LeavesOutOnlyTheRowsThatMissedAndLateCyclesTouch) {
   // The scene's window: 10 s of a 2 N m PRBS (250 cycles, 240 rows with k0 up to 8), 4 overruns
   // (the scene's count) and 3 late cycles of 11 ms.
-  TruePlant p;  // (3, 0.7), J_s 0.8
+  ChangingPlant p;  // (3, 0.7), J_s 0.8
   const std::vector<std::size_t> skipped = {40, 95, 150, 205}, late = {60, 120, 180};
   const LoadedWindow w = loaded_window(p, prbs(250, 0.0, 2.0, 81), skipped, late, 0.011, 2e-4, 8);
   RecursiveOptions o;
@@ -383,11 +385,11 @@ TEST(RecursiveIdentify, LeavesOutOnlyTheRowsThatMissedAndLateCyclesTouch) {
 
 TEST(RecursiveIdentify, ForgettingFollowsADelayChange) {
   // The delay goes from (4, 0.5) to (5, 0.2) at cycle 4000; rho = 0.995, a memory of 200 rows.
-  TruePlant p;
+  ChangingPlant p;
   p.delay = {4, 0.5};
   p.change_at = 4000;
   p.later = {5, 0.2};
-  const auto s = run_plant(p, prbs(8000, 0.0, 2.0, 41), 100.0, 2e-3, 5);
+  const auto s = run_changing_plant(p, prbs(8000, 0.0, 2.0, 41), 100.0, 2e-3, 5);
   RecursiveOptions o;
   o.forgetting = 0.995;
   RecursiveIdentifier id(o);
@@ -423,7 +425,7 @@ TEST(RecursiveIdentify, NoWindUpWithoutExcitation) {
   // directions without information (e^100 over the first stretch): measured so, the half-width
   // of lambda reached 2.6e5 and the estimate k0 = 1, lambda = 0.99 at the end of the zero
   // command. With it forgetting stops instead: the rows seen before are kept.
-  TruePlant p;
+  ChangingPlant p;
   RecursiveOptions o;
   o.forgetting = 0.99;
   std::vector<double> u = prbs(1000, 0.0, 2.0, 51);
@@ -433,7 +435,7 @@ TEST(RecursiveIdentify, NoWindUpWithoutExcitation) {
   u.resize(32000, 0.0);
   again = prbs(2000, 0.0, 2.0, 53);
   u.insert(u.end(), again.begin(), again.end());
-  const auto s = run_plant(p, u, 100.0, 2e-3, 6);
+  const auto s = run_changing_plant(p, u, 100.0, 2e-3, 6);
   RecursiveIdentifier id(o);
   double worst = 0.0, widest = 0.0, longest = 0.0, steady_width = 0.0;
   for (std::size_t k = 0; k < s.size(); ++k) {
@@ -464,8 +466,8 @@ TEST(RecursiveIdentify, NoWindUpWithoutExcitation) {
 }
 
 TEST(RecursiveIdentify, NotValidBeforeMinRowsAndAfterReset) {
-  TruePlant p;
-  const auto s = run_plant(p, prbs(400, 0.0, 2.0, 61), 100.0);
+  ChangingPlant p;
+  const auto s = run_changing_plant(p, prbs(400, 0.0, 2.0, 61), 100.0);
   RecursiveOptions o;
   RecursiveIdentifier id(o);
   for (std::size_t k = 0; k < s.size(); ++k) {
@@ -487,9 +489,9 @@ TEST(RecursiveIdentify, NotValidBeforeMinRowsAndAfterReset) {
 }
 
 TEST(RecursiveIdentify, AddAndEstimateDoNotAllocate) {
-  TruePlant p;
+  ChangingPlant p;
   p.friction = 0.05;
-  auto s = run_plant(p, prbs(4000, 5.0, 2.0, 71), 100.0, 2e-3, 7);
+  auto s = run_changing_plant(p, prbs(4000, 5.0, 2.0, 71), 100.0, 2e-3, 7);
   for (std::size_t j = 1000; j < 1010; ++j) s[j].faulted = true;
   s[2000].time_s += 3.0 * kPeriod;
   RecursiveOptions o;

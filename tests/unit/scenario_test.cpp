@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common.hpp"
 #include "wtsim/config/yaml_reader.hpp"
 
 namespace wtsim::config {
@@ -14,7 +15,7 @@ namespace {
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+using test::kTable1;
 
 class TempDir {
  public:

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "common.hpp"
 #include "wtsim/control/controller_core.hpp"
 
 namespace wtsim::control {
@@ -23,7 +24,7 @@ namespace {
 using model::CompensationDesign;
 using ::testing::HasSubstr;
 
-constexpr double kPeriod = 0.04;
+using test::kPeriod;
 
 CompensationDesign table1() {
   CompensationDesign d;  // (4, 0.5), J_s 0.72, M 10: J_t 7.2

@@ -1,4 +1,5 @@
 #include "wtsim/rt/watchdog_gate.hpp"
+#include "common.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +9,7 @@
 namespace wtsim::rt {
 namespace {
 
-constexpr std::int64_t kMs = 1000000;
+using test::kMs;
 
 WatchdogGate::Config config(std::int64_t interval_ms, std::int64_t stall_ms = 0) {
   WatchdogGate::Config c;

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "common.hpp"
 #include "wtsim/bench/bus_config.hpp"
 #include "wtsim/canopen/master.hpp"
 #include "wtsim/config/scenario.hpp"
@@ -33,7 +34,7 @@ namespace {
 using nlohmann::json;
 using std::chrono::milliseconds;
 
-const std::string kTable1 = std::string(WTSIM_SOURCE_DIR) + "/config/scenarios/table1.yaml";
+using test::kTable1;
 
 // The linear input: the references need neither the turbine nor the wind.
 config::Scenario sine_scenario() {

@@ -3,6 +3,7 @@
 #
 #   io   dsp -> model -> control, emulator ----------> bench -> sim -> config -> campaign -> apps
 #                model -> can (frames, transports) -> canopen -> bench
+#                model -> discon (a DISCON library) -> sim, apps
 #                         can -> socketcan (Linux)   canopen -> config (drive files)   rt
 #                                                            sim -> web (the operator page) -> apps
 #
@@ -41,9 +42,16 @@ target_link_libraries(wtsim_ident PUBLIC wtsim_dsp)
 
 add_library(wtsim_model STATIC
   model/design.cpp model/plant.cpp model/aero.cpp model/turbine.cpp model/wind.cpp
-  model/reference_turbine.cpp)
+  model/reference_turbine.cpp model/pitch_actuator.cpp model/baseline_controller.cpp
+  model/turbine_control.cpp)
 wtsim_layer(wtsim_model model)
 target_link_libraries(wtsim_model PUBLIC wtsim_dsp)
+
+# A Bladed-style (DISCON) turbine controller in a shared library, loaded with dlopen: the model's
+# TurbineController on the library's avrSWAP exchange.
+add_library(wtsim_discon STATIC discon/discon.cpp)
+wtsim_layer(wtsim_discon discon)
+target_link_libraries(wtsim_discon PUBLIC wtsim_model PRIVATE ${CMAKE_DL_LIBS})
 
 add_library(wtsim_control STATIC
   control/strategy.cpp control/analysis.cpp control/protection.cpp control/controller_core.cpp
@@ -112,7 +120,9 @@ target_link_libraries(wtsim_rt PUBLIC Threads::Threads)
 add_library(wtsim_sim STATIC sim/metrics.cpp sim/offline_bench.cpp sim/identification.cpp)
 wtsim_layer(wtsim_sim sim)
 # io: the identification's outputs, written atomically.
-target_link_libraries(wtsim_sim PUBLIC wtsim_bench nlohmann_json::nlohmann_json PRIVATE wtsim_io)
+# discon: the turbine's DISCON controllers, one per turbine that runs.
+target_link_libraries(wtsim_sim PUBLIC wtsim_bench nlohmann_json::nlohmann_json
+                      PRIVATE wtsim_io wtsim_discon)
 
 add_library(wtsim_config STATIC
   config/yaml_reader.cpp
@@ -191,7 +201,7 @@ target_link_libraries(wtsim_sd_notify PUBLIC wtsim_rt spdlog::spdlog PkgConfig::
 target_include_directories(wtsim_sd_notify PUBLIC apps)
 
 add_executable(wtsim-controller apps/controller_main.cpp)
-target_link_libraries(wtsim-controller PRIVATE wtsim_rt_apps wtsim_sd_notify wtsim_socketcan
+target_link_libraries(wtsim-controller PRIVATE wtsim_rt_apps wtsim_sd_notify wtsim_socketcan wtsim_discon
                       wtsim_config wtsim_io wtsim_web)
 add_executable(wtsim-emulator apps/emulator_main.cpp)
 target_link_libraries(wtsim-emulator PRIVATE wtsim_rt_apps wtsim_socketcan wtsim_config wtsim_io)

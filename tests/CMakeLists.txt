@@ -63,14 +63,24 @@ add_executable(wtsim_unit_tests
   unit/deviation_table_test.cpp
   unit/run_log_test.cpp
   unit/identification_output_test.cpp
+  unit/turbine_control_test.cpp
+  unit/discon_test.cpp
 )
-target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The project's own Bladed-style (DISCON) turbine controller, and a library without the entry
+# point: loaded by the DISCON tests with dlopen.
+add_library(wtsim_discon_test MODULE support/discon_test_controller.cpp)
+add_library(wtsim_no_discon MODULE support/no_discon.cpp)
+target_compile_definitions(wtsim_unit_tests PRIVATE WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  WTSIM_DISCON_TEST_LIB="$<TARGET_FILE:wtsim_discon_test>"
+  WTSIM_NO_DISCON_LIB="$<TARGET_FILE:wtsim_no_discon>")
+add_dependencies(wtsim_unit_tests wtsim_discon_test wtsim_no_discon)
 wtsim_test_code(wtsim_unit_tests)
 # Its own EDS reader, written from CiA 306 apart from canopen::Eds, has the same names.
 set_source_files_properties(unit/canopen_published_eds_test.cpp PROPERTIES
                             SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(wtsim_unit_tests PRIVATE wtsim_config wtsim_ident wtsim_socketcan wtsim_rt
-                      wtsim_canopen wtsim_test_support GTest::gmock GTest::gtest_main)
+                      wtsim_canopen wtsim_discon wtsim_test_support GTest::gmock
+                      GTest::gtest_main)
 # The operator page's data (built with the real-time programs).
 if(TARGET wtsim_web)
   target_sources(wtsim_unit_tests PRIVATE unit/web_live_test.cpp)
@@ -96,6 +106,7 @@ add_executable(wtsim_integration_tests
   integration/drive_cli_test.cpp
   integration/recursive_identify_bench_test.cpp
   integration/self_tuning_acceptance_test.cpp
+  integration/turbine_envelope_test.cpp
 )
 wtsim_test_code(wtsim_integration_tests)
 target_link_libraries(wtsim_integration_tests PRIVATE wtsim_campaign wtsim_ident wtsim_test_support
@@ -105,8 +116,9 @@ add_executable(wtsim_canopen_plant_log support/canopen_plant_log.cpp)
 target_link_libraries(wtsim_canopen_plant_log PRIVATE wtsim_config)
 target_compile_definitions(wtsim_integration_tests PRIVATE
   WTSIM_BIN="$<TARGET_FILE:wtsim>" WTSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  WTSIM_DISCON_TEST_LIB="$<TARGET_FILE:wtsim_discon_test>"
   WTSIM_PLANT_LOG_BIN="$<TARGET_FILE:wtsim_canopen_plant_log>")
-add_dependencies(wtsim_integration_tests wtsim wtsim_canopen_plant_log)
+add_dependencies(wtsim_integration_tests wtsim wtsim_canopen_plant_log wtsim_discon_test)
 # The operator page's server over real sockets (built with the real-time programs).
 if(TARGET wtsim_web)
   target_sources(wtsim_integration_tests PRIVATE integration/web_server_test.cpp)

@@ -53,6 +53,7 @@
 #include "wtsim/can/socketcan.hpp"
 #include "wtsim/canopen/receive_ids.hpp"
 #include "wtsim/config/scenario.hpp"
+#include "wtsim/discon/discon.hpp"
 #include "wtsim/io/atomic_file.hpp"
 #include "wtsim/rt/realtime.hpp"
 #include "wtsim/sim/identification.hpp"
@@ -99,8 +100,11 @@ int run(const Options& o) {
     // the two runs see the same wind; a longer run holds the last value.
     wind.emplace(model::Wind::build(s.wind, s.duration_s));
   }
-  control::ControllerCore core(s.controller, turbine ? &*turbine : nullptr,
-                               wind ? &*wind : nullptr);
+  // The turbine's DISCON controller, when it has one: loaded here, started by core.reset.
+  const std::unique_ptr<model::TurbineController> turbine_control =
+      turbine ? discon::make_controller(s.turbine) : nullptr;
+  control::ControllerCore core(s.controller, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr,
+                               turbine_control.get());
   const sim::OperatingPoint op = sim::initial_operating_point(s);
   core.reset(0.0, op.speed_radps);
   // The drive motor is brought from wherever its shaft is to the start speed (the spin-up).

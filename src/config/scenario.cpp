@@ -1,6 +1,8 @@
 #include "wtsim/config/scenario.hpp"
 
 #include <cmath>
+#include <filesystem>
+#include <system_error>
 
 #include "wtsim/config/drive_file.hpp"
 #include "wtsim/config/yaml_reader.hpp"
@@ -19,6 +21,8 @@ model::TurbineParams read_turbine(const MapReader& t) {
   p.gearbox_ratio = t.number("gearbox_ratio", positive());
   p.capacity_scale = t.number("capacity_scale", positive(), p.capacity_scale);
   p.pitch_deg = t.number("pitch_deg", Range{-10.0, 90.0}, p.pitch_deg);
+  p.drivetrain_inertia_kgm2 =
+      t.number("drivetrain_inertia_kgm2", positive(), p.drivetrain_inertia_kgm2);
   if (auto cp = t.optional_map("cp")) {
     const std::string model = cp->choice("model", {"analytic", "rosco_table"}, "analytic");
     if (model == "rosco_table") {
@@ -33,10 +37,34 @@ model::TurbineParams read_turbine(const MapReader& t) {
   }
   if (auto g = t.optional_map("generator")) {
     model::GeneratorLaw& law = p.generator;
-    const std::string kind = g->choice("law", {"mppt", "constant", "profile"}, "mppt");
+    const std::string kind = g->choice("law", {"mppt", "constant", "profile", "baseline"}, "mppt");
     law.kind = kind == "mppt"       ? model::GeneratorLaw::Kind::kMppt
                : kind == "constant" ? model::GeneratorLaw::Kind::kConstant
-                                    : model::GeneratorLaw::Kind::kProfile;
+               : kind == "profile"  ? model::GeneratorLaw::Kind::kProfile
+                                    : model::GeneratorLaw::Kind::kBaseline;
+    p.generator_efficiency =
+        g->number("efficiency", Range{0.0, 1.0, false, true}, p.generator_efficiency);
+    if (law.kind == model::GeneratorLaw::Kind::kBaseline) {
+      // The baseline controller's torque law (baseline_controller.hpp), its published names in
+      // the comments of config/turbines/nrel-5mw.yaml.
+      model::BaselineParams& b = p.baseline;
+      model::BaselineTorqueParams& tq = b.torque;
+      b.filter_corner_hz = g->number("speed_filter_corner_hz", positive(), b.filter_corner_hz);
+      tq.cut_in_speed_radps = g->number("cut_in_speed_radps", non_negative());
+      tq.region2_speed_radps =
+          g->number("region2_speed_radps", Range{tq.cut_in_speed_radps, 1e5, true, false});
+      tq.region2_k_nms2 = g->number("region2_k_nms2", non_negative());
+      tq.rated_speed_radps =
+          g->number("rated_speed_radps", Range{tq.region2_speed_radps, 1e5, true, false});
+      tq.rated_power_w = g->number("rated_power_w", positive());
+      tq.slip_percent = g->number("slip_percent", Range{0.0, 100.0, true, false});
+      tq.torque_rate_limit_nmps = g->number("torque_rate_limit_nmps", positive());
+      tq.region3_min_pitch_deg = g->number("region3_min_pitch_deg", Range{-10.0, 90.0});
+      if (!g->has("torque_max_nm")) {
+        g->fail("torque_max_nm",
+                "the generator's maximum torque (N m; required with law baseline)");
+      }
+    }
     law.k_opt_nms2 = g->number("k_opt_nms2", non_negative(), law.k_opt_nms2);
     if (law.kind == model::GeneratorLaw::Kind::kConstant) {
       law.torque_nm = g->number("torque_nm", Range{});
@@ -68,7 +96,77 @@ model::TurbineParams read_turbine(const MapReader& t) {
     law.torque_max_nm = g->number("torque_max_nm",
                                   Range{law.torque_min_nm, std::numeric_limits<double>::infinity()},
                                   law.torque_max_nm);
+    if (law.kind == model::GeneratorLaw::Kind::kBaseline) {
+      model::BaselineTorqueParams& tq = p.baseline.torque;
+      tq.max_torque_nm = law.torque_max_nm;
+      if (tq.max_torque_nm < tq.rated_power_w / tq.rated_speed_radps) {
+        g->fail("torque_max_nm", "at least rated_power_w / rated_speed_radps (" +
+                                     std::to_string(tq.rated_power_w / tq.rated_speed_radps) +
+                                     " N m), the region 3 torque");
+      }
+    }
     g->finish();
+  }
+  if (auto c = t.optional_map("controller")) {
+    // The turbine's controller: the built-in baseline (generator.law baseline's), or a DISCON
+    // library's demands.
+    const std::string type = c->choice("type", {"baseline", "discon"});
+    if (type == "baseline") {
+      if (!p.controlled()) {
+        c->fail("type", "discon, or generator.law baseline (the built-in controller's torque law)");
+      }
+      c->raw("library");
+      c->raw("infile");
+    } else {
+      model::TurbineParams::Discon d;
+      d.library = c->path_value("library");
+      d.infile = c->path_value("infile");
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(d.library, ec)) {
+        c->fail("library", "a DISCON shared library (" + d.library + ": no such file)");
+      }
+      if (!std::filesystem::is_regular_file(d.infile, ec)) {
+        c->fail("infile", "the controller's input file (" + d.infile + ": no such file)");
+      }
+      p.discon = d;
+    }
+    c->finish();
+  }
+  const bool controlled = p.controlled();
+  const bool builtin = p.generator.kind == model::GeneratorLaw::Kind::kBaseline && !p.discon;
+  if (auto pitch = t.optional_map("pitch")) {
+    // The pitch actuator and the baseline's PI pitch controller (the built-in controller's).
+    const MapReader a = pitch->map("actuator");
+    model::PitchActuatorParams& pa = p.pitch_actuator;
+    pa.rate_limit_degps = a.number("rate_limit_degps", positive());
+    pa.time_constant_s = a.number("time_constant_s", Range{0.0, 10.0});
+    pa.min_deg = a.number("min_deg", Range{-10.0, 90.0});
+    pa.max_deg = a.number("max_deg", Range{pa.min_deg, 90.0, true, false});
+    a.finish();
+    if (auto c = pitch->optional_map("controller")) {
+      model::BaselinePitchParams& pc = p.baseline.pitch;
+      pc.reference_speed_radps = c->number("reference_speed_radps", positive());
+      pc.kp_s = c->number("kp_s", non_negative());
+      pc.ki = c->number("ki", positive());
+      pc.kk_deg = c->number("kk_deg", positive());
+      pc.min_deg = c->number("min_deg", Range{pa.min_deg, pa.max_deg});
+      pc.max_deg = c->number("max_deg", Range{pc.min_deg, pa.max_deg, true, false});
+      pc.rate_limit_degps = c->number("rate_limit_degps", positive());
+      c->finish();
+    } else if (builtin) {
+      pitch->fail("controller",
+                  "the pitch controller's parameters (required with generator.law "
+                  "baseline, the built-in controller)");
+    }
+    pitch->finish();
+  } else if (controlled) {
+    t.fail("pitch",
+           "a pitch actuator (and, for the built-in controller, its pitch controller): "
+           "required with generator.law baseline or a controller");
+  }
+  if (controlled &&
+      (p.pitch_deg < p.pitch_actuator.min_deg || p.pitch_deg > p.pitch_actuator.max_deg)) {
+    t.fail("pitch_deg", "a start pitch within the actuator's [min_deg, max_deg]");
   }
   t.finish();
   return p;
@@ -177,7 +275,14 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   const std::string strategy =
       comp.choice("strategy", {"none", "conventional", "corrector", "suppressor"});
   s.controller.strategy = *control::parse_strategy(strategy);
-  d.multiple = comp.number("multiple", Range{1.0, 1e4});
+  // A number, or "turbine": J_t from the turbine file's drivetrain inertia (resolved below).
+  bool multiple_from_turbine = false;
+  if (comp.has("multiple") && comp.raw("multiple").IsScalar() &&
+      comp.raw("multiple").Scalar() == "turbine") {
+    multiple_from_turbine = true;
+  } else {
+    d.multiple = comp.number("multiple", Range{1.0, 1e4});
+  }
   control::SelfTuningConfig& tu = s.controller.tuning;
   tu.mode = *control::parse_design_mode(comp.choice(
       "design", {"configured", "identified", "tracking"}, std::string(to_string(tu.mode))));
@@ -229,6 +334,36 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     doc.fail("turbine", "a turbine file name or a mapping (required with input.type wind)");
   } else {
     doc.raw("turbine");
+  }
+
+  // The multiple and the turbine's inertia, when it gives one: J_t = J_drivetrain / (n_g^2 n_s).
+  {
+    const bool have_turbine = doc.has("turbine");
+    const double jt = have_turbine ? model::Turbine(s.turbine).equivalent_inertia() : 0.0;
+    if (multiple_from_turbine) {
+      if (!(jt > 0.0)) {
+        comp.fail(
+            "multiple",
+            "a number: 'turbine' takes J_t from the turbine file's "
+            "drivetrain_inertia_kgm2, and " +
+                std::string(have_turbine ? "this turbine gives none" : "there is no turbine"));
+      }
+      d.multiple = jt / d.shaft_inertia_kgm2;
+      if (d.multiple < 1.0 || d.multiple > 1e4) {
+        comp.fail("multiple", "a multiple J_t / J_s in [1, 10000]; the turbine's J_t " +
+                                  std::to_string(jt) + " kg m^2 over J_s " +
+                                  std::to_string(d.shaft_inertia_kgm2) + " kg m^2 gives " +
+                                  std::to_string(d.multiple));
+      }
+    } else if (jt > 0.0 && std::abs(d.multiple * d.shaft_inertia_kgm2 - jt) > 0.01 * jt) {
+      comp.fail(
+          "multiple",
+          "the turbine's multiple within 1 %: M = " + std::to_string(d.multiple) +
+              " makes J_t = " + std::to_string(d.multiple * d.shaft_inertia_kgm2) +
+              " kg m^2, but the turbine's drivetrain inertia gives J_t = " + std::to_string(jt) +
+              " kg m^2 (M = " + std::to_string(jt / d.shaft_inertia_kgm2) +
+              "; or write multiple: turbine)");
+    }
   }
 
   if (auto w = doc.optional_map("wind")) {

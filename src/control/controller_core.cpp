@@ -10,7 +10,7 @@
 namespace wtsim::control {
 
 ControllerCore::ControllerCore(const ControllerConfig& c, const model::Turbine* turbine,
-                               const model::Wind* wind)
+                               const model::Wind* wind, model::TurbineController* external)
     : c_(c),
       turbine_(turbine),
       wind_(wind),
@@ -21,6 +21,10 @@ ControllerCore::ControllerCore(const ControllerConfig& c, const model::Turbine* 
   if (c.input == ControllerConfig::Input::kWind && (turbine == nullptr || wind == nullptr)) {
     throw std::invalid_argument("the wind input needs a turbine and a wind model");
   }
+  if (c.input == ControllerConfig::Input::kWind &&
+      (external != nullptr || turbine->params().controlled())) {
+    control_.emplace(*turbine, external);
+  }
 }
 
 double ControllerCore::delta_torque(double t, double speed_radps) const noexcept {
@@ -28,10 +32,23 @@ double ControllerCore::delta_torque(double t, double speed_radps) const noexcept
     return c_.sine_offset_nm +
            c_.sine_amplitude_nm * std::sin(2.0 * std::numbers::pi * c_.sine_frequency_hz * t);
   }
+  if (control_) {
+    return turbine_->aero_torque_bench(wind_->speed(t), speed_radps, control_->pitch_deg()) -
+           turbine_->bench_torque(control_->torque_demand_nm());
+  }
   return turbine_->delta_torque(wind_->speed(t), speed_radps, t);
 }
 
 void ControllerCore::reset(double t0, double speed0) noexcept {
+  if (control_) {
+    // The turbine's controller starts in the steady state at the first wind: its pitch there,
+    // the torque its law gives at the start speed.
+    const double v = wind_->speed(t0);
+    const model::TurbineSteadyState ss = model::steady_state(*turbine_, v);
+    if (!control_->start(t0, c_.design.period_s, speed0, v, ss.pitch_deg, ss.generator_torque_nm)) {
+      protection_.raise(FaultCause::kTurbineController, t0);
+    }
+  }
   const double dt = delta_torque(t0, speed0);
   tuning_.reset();
   // The design the run starts with: the configured one, or the identification window's.
@@ -86,9 +103,25 @@ model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh,
     rec.aero_torque_nm = delta_torque(t, w);
   } else {
     rec.wind_mps = wind_->speed(t);
-    rec.aero_torque_nm = turbine_->aero_torque_bench(rec.wind_mps, w);
-    generator =
-        c_.generator_measured ? good.generator_torque_nm : turbine_->generator_torque_bench(w, t);
+    if (control_) {
+      // The turbine's controller at t_k: the generator torque in effect (the measured one, or
+      // its last demand), then the blades' pitch now and this cycle's demand.
+      const double in_effect = c_.generator_measured
+                                   ? good.generator_torque_nm * turbine_->params().capacity_scale
+                                   : control_->torque_demand_nm();
+      if (!control_->step(t, w, rec.wind_mps, in_effect)) {
+        protection_.raise(FaultCause::kTurbineController, t);
+      }
+      rec.pitch_deg = control_->pitch_deg();
+      rec.aero_torque_nm = turbine_->aero_torque_bench(rec.wind_mps, w, rec.pitch_deg);
+      generator = c_.generator_measured ? good.generator_torque_nm
+                                        : turbine_->bench_torque(control_->torque_demand_nm());
+    } else {
+      rec.pitch_deg = turbine_->params().pitch_deg;
+      rec.aero_torque_nm = turbine_->aero_torque_bench(rec.wind_mps, w);
+      generator =
+          c_.generator_measured ? good.generator_torque_nm : turbine_->generator_torque_bench(w, t);
+    }
   }
   rec.delta_torque_nm = rec.aero_torque_nm - generator;
   model::CommandMsg cmd;

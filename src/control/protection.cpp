@@ -35,6 +35,8 @@ std::string_view to_string(FaultCause c) {
       return "heartbeat_lost";
     case FaultCause::kDriveLost:
       return "drive_lost";
+    case FaultCause::kTurbineController:
+      return "turbine_controller";
   }
   return "unknown";
 }

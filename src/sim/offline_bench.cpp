@@ -20,8 +20,10 @@
 #include "wtsim/canopen/drive_device.hpp"
 #include "wtsim/canopen/master.hpp"
 #include "wtsim/control/telemetry.hpp"
+#include "wtsim/discon/discon.hpp"
 #include "wtsim/emulator/emulator_core.hpp"
 #include "wtsim/model/reference_turbine.hpp"
+#include "wtsim/model/turbine_control.hpp"
 
 namespace wtsim::sim {
 
@@ -50,9 +52,26 @@ OperatingPoint initial_operating_point(const BenchConfig& b) {
     const model::Turbine turbine(b.turbine);
     const model::Wind wind = model::Wind::build(b.wind, b.duration_s);
     const double v0 = wind.speed(0.0);
-    op.speed_radps = b.initial_speed_radps.value_or(turbine.optimal_shaft_speed(v0));
-    op.delta_torque_nm = turbine.delta_torque(v0, op.speed_radps, 0.0);
-    op.generator_nm = turbine.generator_torque_bench(op.speed_radps, 0.0);
+    if (turbine.params().controlled()) {
+      // The turbine's controller's steady state at the first wind, started as the core starts
+      // it (ControllerCore::reset): the pitch there, its law's torque at the start speed.
+      const model::TurbineSteadyState ss = model::steady_state(turbine, v0);
+      op.speed_radps = b.initial_speed_radps.value_or(ss.speed_radps);
+      const std::unique_ptr<model::TurbineController> library = discon::make_controller(b.turbine);
+      model::TurbineControl control(turbine, library.get());
+      if (!control.start(0.0, cc.design.period_s, op.speed_radps, v0, ss.pitch_deg,
+                         ss.generator_torque_nm)) {
+        throw std::runtime_error("the turbine's controller failed at initialisation: " +
+                                 std::string(control.message()));
+      }
+      op.generator_nm = turbine.bench_torque(control.torque_demand_nm());
+      op.delta_torque_nm =
+          turbine.aero_torque_bench(v0, op.speed_radps, control.pitch_deg()) - op.generator_nm;
+    } else {
+      op.speed_radps = b.initial_speed_radps.value_or(turbine.optimal_shaft_speed(v0));
+      op.delta_torque_nm = turbine.delta_torque(v0, op.speed_radps, 0.0);
+      op.generator_nm = turbine.generator_torque_bench(op.speed_radps, 0.0);
+    }
   } else {
     op.speed_radps = b.initial_speed_radps.value_or(0.0);
     op.delta_torque_nm = cc.sine_offset_nm;  // Delta T(0)
@@ -260,8 +279,12 @@ References::References(const BenchConfig& s, const OperatingPoint& op,
     if (turbine == nullptr || wind == nullptr) {
       throw std::invalid_argument("the wind input's references need the turbine and the wind");
     }
-    raw_.emplace(*turbine, *wind, jt, 0.0, s.reference_step_s, w0);
-    aligned_.emplace(*turbine, *wind, jt, delay_, s.reference_step_s, w0);
+    raw_control_ = discon::make_controller(turbine->params());
+    aligned_control_ = discon::make_controller(turbine->params());
+    raw_.emplace(*turbine, *wind, jt, model::DelaySchedule{0.0, std::nullopt}, s.reference_step_s,
+                 w0, period_, raw_control_.get());
+    aligned_.emplace(*turbine, *wind, jt, delay_, s.reference_step_s, w0, period_,
+                     aligned_control_.get());
   } else {
     // Delta T held before t = 0 at its value then: the turbine's steady state, as the bench's.
     lin_raw_.emplace(jt, 0.0, period_, w0, op.delta_torque_nm);
@@ -364,7 +387,10 @@ RunResult run_offline(const BenchConfig& s) {
     turbine.emplace(s.turbine);
     wind.emplace(model::Wind::build(s.wind, s.duration_s));
   }
-  control::ControllerCore controller(cc, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr);
+  const std::unique_ptr<model::TurbineController> turbine_control =
+      wind_input ? discon::make_controller(s.turbine) : nullptr;
+  control::ControllerCore controller(cc, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr,
+                                     turbine_control.get());
 
   RunResult r;
   const OperatingPoint op = initial_operating_point(s);
@@ -419,6 +445,10 @@ RunResult run_offline(const BenchConfig& s) {
       r.metrics.stopped_at_s = t;
       r.metrics.stop_reason =
           "controller tripped: " + std::string(control::to_string(r.metrics.fault));
+      if (r.metrics.fault == control::FaultCause::kTurbineController &&
+          controller.turbine_control() != nullptr) {
+        r.metrics.stop_reason += " (" + std::string(controller.turbine_control()->message()) + ")";
+      }
       break;
     }
     // Divergence the protection did not catch (its speed limits set beyond the bench's): the

@@ -106,6 +106,22 @@ TEST(ControllerCycle, AllocatesNothing) {
   EXPECT_GT(rec.speed_radps, 10.0);
 }
 
+// The same with the turbine's own control at work: NREL's 5-MW turbine in region 3, the baseline
+// controller and the pitch actuator stepped every cycle.
+TEST(ControllerCycle, AllocatesNothingWithTheTurbinesController) {
+  Pair p(config::load_scenario(test::kSource + "/config/scenarios/nrel-5mw.yaml",
+                               {"duration_s=60", "bench.start=at_speed"}));
+  ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
+  ASSERT_NE(p.core.turbine_control(), nullptr);
+  control::ControlRecord rec;
+  p.cycle_k(0, rec);  // warm
+  test::AllocationGuard guard;
+  for (std::size_t k = 1; k < 1500; ++k) p.cycle_k(k, rec);
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_FALSE(p.core.faulted());
+  EXPECT_GT(rec.pitch_deg, 5.0);  // 18 m/s: the pitch at work
+}
+
 // The same with the self-tuning at work: the identification's PRBS, the estimator every cycle
 // and at least one redesign (Strategy::redesign, the bumpless transfer) inside the counted
 // cycles, on the Table 1 mismatched plant (3, 0.7, 0.80) against the design (4, 0.5, 0.72).

@@ -1,7 +1,9 @@
 #pragma once
 // The controller's cycle with no clock, socket or thread inside:
 //
-//   feedback (omega_k) -> wind v(t_k) -> Delta T = T_a/(n_g n_s) - T_g/n_s
+//   feedback (omega_k) -> wind v(t_k) -> [the turbine's controller (turbine_control.hpp), when it
+//                         has one: the pitch beta_k, the torque demand T_g]
+//                      -> Delta T = T_a(v, omega, beta)/(n_g n_s) - T_g/n_s
 //                      -> u_k = strategy(Delta T, omega_k)
 //   command: generator torque T_g/n_s, drive torque u_k + T_g/n_s (so drive - generator = u_k);
 //            T_g the generator law's, or the generator's own (measured) when it has a controller
@@ -15,12 +17,15 @@
 #include <array>
 #include <cstddef>
 
+#include <optional>
 #include "wtsim/control/excitation.hpp"
 #include "wtsim/control/protection.hpp"
 #include "wtsim/control/self_tuning.hpp"
 #include "wtsim/control/strategy.hpp"
 #include "wtsim/model/drive_messages.hpp"
+
 #include "wtsim/model/turbine.hpp"
+#include "wtsim/model/turbine_control.hpp"
 #include "wtsim/model/wind.hpp"
 
 namespace wtsim::control {
@@ -65,17 +70,25 @@ struct ControlRecord {
   double command_nm = 0.0;  // net, u_k
   double drive_torque_nm = 0.0;
   double applied_torque_nm = 0.0;  // as the drive reported it
+  double pitch_deg = 0.0;  // the emulated turbine's blades (its fixed pitch without control)
   std::uint8_t flags = 0;
   FaultCause fault = FaultCause::kNone;  // the latched cause, while faulted
 };
 
 class ControllerCore {
  public:
-  // turbine and wind must outlive the core; they may be null for the torque_sine input.
-  ControllerCore(const ControllerConfig& c, const model::Turbine* turbine, const model::Wind* wind);
+  // turbine and wind must outlive the core; they may be null for the torque_sine input. A
+  // turbine with a controller gets its own (TurbineControl), or external (not owned) when given.
+  ControllerCore(const ControllerConfig& c, const model::Turbine* turbine, const model::Wind* wind,
+                 model::TurbineController* external = nullptr);
 
-  // Delta T at time t and shaft speed omega.
+  // Delta T at time t and shaft speed omega (a controlled turbine: at its present pitch and
+  // torque demand).
   double delta_torque(double t, double speed_radps) const noexcept;
+  // The emulated turbine's control system; null without a controller.
+  const model::TurbineControl* turbine_control() const noexcept {
+    return control_ ? &*control_ : nullptr;
+  }
   // Real-time safe. Starts at the operating point (t0, omega0) in the steady state of the
   // compensated loop under Delta T(t0, omega0) (Strategy::reset) with the run's first design
   // (the configured one, or the identification window's: SelfTuning::initial),
@@ -130,6 +143,7 @@ class ControllerCore {
   ControllerConfig c_;
   const model::Turbine* turbine_;
   const model::Wind* wind_;
+  std::optional<model::TurbineControl> control_;  // a turbine with a controller
   Strategy strategy_;
   Protection protection_;
   SelfTuning tuning_;

@@ -46,22 +46,24 @@ enum class FaultCause : std::uint8_t {
   kSensorFrozen,
   kNonFinite,
   kTorqueSaturated,
-  kOverruns,       // raised by the real-time harness
-  kStopRequested,  // an operator's stop (SIGINT/SIGTERM), raised by the real-time harness
-  kHeartbeatLost,  // a drive's CANopen heartbeat lost (raised by the bus node)
-  kDriveLost,      // a drive reset, left NMT operational or Operation enabled (the bus node)
+  kOverruns,           // raised by the real-time harness
+  kStopRequested,      // an operator's stop (SIGINT/SIGTERM), raised by the real-time harness
+  kHeartbeatLost,      // a drive's CANopen heartbeat lost (raised by the bus node)
+  kDriveLost,          // a drive reset, left NMT operational or Operation enabled (the bus node)
+  kTurbineController,  // the emulated turbine's controller reported failure (its message kept)
 };
 
 // Every cause a fault can latch with (not kNone).
 inline constexpr FaultCause kAllFaultCauses[] = {
-    FaultCause::kFeedbackMissing, FaultCause::kDriveFault,      FaultCause::kCommandRefused,
-    FaultCause::kOverspeed,       FaultCause::kUnderspeed,      FaultCause::kSensorFrozen,
-    FaultCause::kNonFinite,       FaultCause::kTorqueSaturated, FaultCause::kOverruns,
-    FaultCause::kStopRequested,   FaultCause::kHeartbeatLost,   FaultCause::kDriveLost};
+    FaultCause::kFeedbackMissing,  FaultCause::kDriveFault,      FaultCause::kCommandRefused,
+    FaultCause::kOverspeed,        FaultCause::kUnderspeed,      FaultCause::kSensorFrozen,
+    FaultCause::kNonFinite,        FaultCause::kTorqueSaturated, FaultCause::kOverruns,
+    FaultCause::kStopRequested,    FaultCause::kHeartbeatLost,   FaultCause::kDriveLost,
+    FaultCause::kTurbineController};
 
 // "none", "feedback_missing", "drive_fault", "command_refused", "overspeed", "underspeed",
 // "sensor_frozen", "non_finite", "torque_saturated", "overruns", "stop_requested",
-// "heartbeat_lost", "drive_lost".
+// "heartbeat_lost", "drive_lost", "turbine_controller".
 std::string_view to_string(FaultCause c);
 // The inverse of to_string over kAllFaultCauses; nullopt otherwise ("none" included).
 std::optional<FaultCause> parse_fault_cause(std::string_view name);

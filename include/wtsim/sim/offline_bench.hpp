@@ -17,6 +17,7 @@
 // (the latter is P/J_t, eq. 9).
 
 #include <iosfwd>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -39,7 +40,8 @@ namespace wtsim::sim {
 struct BenchConfig {
   double duration_s = 60.0;
   control::ControllerConfig controller;  // design (bench + multiple), strategy, input, protection
-  // The start speed; default: the MPPT speed at the first wind sample (0 for torque_sine).
+  // The start speed; default: the turbine's steady state at the first wind sample (the MPPT
+  // speed; with a controller, where its torque balances the rotor's), 0 for torque_sine.
   std::optional<double> initial_speed_radps;
   model::TurbineParams turbine;  // the wind input only
   model::WindConfig wind;
@@ -126,6 +128,8 @@ class References {
  private:
   double period_;
   model::DelaySchedule delay_;
+  // A DISCON turbine's: a library of its own for each reference turbine (before them: they use it).
+  std::unique_ptr<model::TurbineController> raw_control_, aligned_control_;
   std::optional<model::ReferenceTurbine> raw_, aligned_;
   std::optional<model::ContinuousPlant> lin_raw_, lin_aligned_;
   double prev_raw_, prev_aligned_;

@@ -146,6 +146,13 @@ if(NOT WTSIM_SANITIZE AND NOT WTSIM_FUZZ)
   set_tests_properties(clang_tidy_clean PROPERTIES LABELS lint TIMEOUT 1800 COST 1000)
 endif()
 
+# NREL's ROSCO (a DISCON library we did not write) built from ../shared/third_party/rosco/ with
+# gfortran and run on the 5-MW case; skipped with its reason when that source is absent.
+add_test(NAME discon_rosco_nrel5mw
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/rosco/run_rosco.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(discon_rosco_nrel5mw PROPERTIES LABELS integration SKIP_RETURN_CODE 77
+                     TIMEOUT 600 COST 50)
+
 # End-to-end: the real pair on a real vcan0, inside the VM harness (every run), and directly on
 # the host when its kernel has vcan (skipped, with the reason printed, otherwise).
 add_test(NAME e2e_vcan_pair_vm

@@ -102,7 +102,7 @@ int run(const Options& o) {
   }
   // The turbine's DISCON controller, when it has one: loaded here, started by core.reset.
   const std::unique_ptr<model::TurbineController> turbine_control =
-      turbine ? discon::make_controller(s.turbine) : nullptr;
+      turbine ? discon::make_controller(s.turbine, "bench") : nullptr;
   control::ControllerCore core(s.controller, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr,
                                turbine_control.get());
   const sim::OperatingPoint op = sim::initial_operating_point(s);

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -93,8 +94,12 @@ Discon::Discon(const DisconConfig& c) : c_(c) {
   }
   entry_ = reinterpret_cast<Entry>(sym);  // NOLINT: dlsym's object pointer to a function
   infile_z_ = c.infile;
-  const std::string out = "wtsim-discon";
-  std::copy(out.begin(), out.end(), outname_.begin());
+  if (c.outname.empty() || c.outname.size() >= outname_.size()) {
+    throw std::runtime_error("DISCON library " + c.library + ": an output name of 1 to " +
+                             std::to_string(outname_.size() - 1) + " characters, not '" +
+                             c.outname + "'");
+  }
+  std::copy(c.outname.begin(), c.outname.end(), outname_.begin());
 }
 
 Discon::~Discon() {
@@ -150,9 +155,14 @@ bool Discon::step(const model::ControllerInputs& in, model::ControllerDemands& o
   return call(1, in, out);
 }
 
-std::unique_ptr<model::TurbineController> make_controller(const model::TurbineParams& p) {
+std::unique_ptr<model::TurbineController> make_controller(const model::TurbineParams& p,
+                                                          const std::string& role) {
   if (!p.discon) return nullptr;
-  return std::make_unique<Discon>(DisconConfig{p.discon->library, p.discon->infile, 3});
+  // Numbered: the runs of a campaign share the process (and the library's file units).
+  static std::atomic<unsigned> instances{0};
+  return std::make_unique<Discon>(
+      DisconConfig{p.discon->library, p.discon->infile, 3,
+                   "wtsim-discon-" + role + "-" + std::to_string(instances.fetch_add(1) + 1)});
 }
 
 }  // namespace wtsim::discon

@@ -57,7 +57,8 @@ OperatingPoint initial_operating_point(const BenchConfig& b) {
       // it (ControllerCore::reset): the pitch there, its law's torque at the start speed.
       const model::TurbineSteadyState ss = model::steady_state(turbine, v0);
       op.speed_radps = b.initial_speed_radps.value_or(ss.speed_radps);
-      const std::unique_ptr<model::TurbineController> library = discon::make_controller(b.turbine);
+      const std::unique_ptr<model::TurbineController> library =
+          discon::make_controller(b.turbine, "start");
       model::TurbineControl control(turbine, library.get());
       if (!control.start(0.0, cc.design.period_s, op.speed_radps, v0, ss.pitch_deg,
                          ss.generator_torque_nm)) {
@@ -279,8 +280,8 @@ References::References(const BenchConfig& s, const OperatingPoint& op,
     if (turbine == nullptr || wind == nullptr) {
       throw std::invalid_argument("the wind input's references need the turbine and the wind");
     }
-    raw_control_ = discon::make_controller(turbine->params());
-    aligned_control_ = discon::make_controller(turbine->params());
+    raw_control_ = discon::make_controller(turbine->params(), "reference");
+    aligned_control_ = discon::make_controller(turbine->params(), "aligned-reference");
     raw_.emplace(*turbine, *wind, jt, model::DelaySchedule{0.0, std::nullopt}, s.reference_step_s,
                  w0, period_, raw_control_.get());
     aligned_.emplace(*turbine, *wind, jt, delay_, s.reference_step_s, w0, period_,
@@ -388,7 +389,7 @@ RunResult run_offline(const BenchConfig& s) {
     wind.emplace(model::Wind::build(s.wind, s.duration_s));
   }
   const std::unique_ptr<model::TurbineController> turbine_control =
-      wind_input ? discon::make_controller(s.turbine) : nullptr;
+      wind_input ? discon::make_controller(s.turbine, "bench") : nullptr;
   control::ControllerCore controller(cc, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr,
                                      turbine_control.get());
 

@@ -36,6 +36,9 @@ struct DisconConfig {
   std::string library;  // the shared library's path
   std::string infile;   // the controller's own input file (accINFILE), as it is
   int blades = 3;
+  // avcOUTNAME: the root name of what the controller writes (ROSCO: its .dbg files), in the
+  // working directory. Each instance's own: a library's file units are the process's.
+  std::string outname = "wtsim-discon";
 };
 
 class Discon final : public model::TurbineController {
@@ -67,15 +70,18 @@ class Discon final : public model::TurbineController {
   Entry entry_ = nullptr;
   std::array<float, kSwapSize> swap_{};
   std::array<char, kMessageSize> message_{};
-  std::array<char, 1024> outname_{};
-  std::string infile_z_;  // accINFILE, NUL-terminated
+  std::array<char, 1024> outname_{};  // NUL-terminated
+  std::string infile_z_;              // accINFILE, NUL-terminated
   int fail_ = 0;
   bool started_ = false;
 };
 
 // A controller for one turbine that runs (the bench's, each reference turbine's): a newly loaded
 // DISCON library when the turbine has one (controller.type discon), null otherwise (the built-in
-// controller, or none: TurbineControl's own). Throws as Discon does.
-std::unique_ptr<model::TurbineController> make_controller(const model::TurbineParams& p);
+// controller, or none: TurbineControl's own). role names its outputs: wtsim-discon-ROLE-N, N
+// counting the process's instances from 1.
+// Throws as Discon does.
+std::unique_ptr<model::TurbineController> make_controller(const model::TurbineParams& p,
+                                                          const std::string& role);
 
 }  // namespace wtsim::discon

@@ -2,12 +2,13 @@
 
 #include <cmath>
 
+#include "wtsim/canopen/pdo.hpp"
+
 namespace wtsim::bench {
 
 namespace {
 constexpr std::uint16_t kStatusFaultBit = 0x0008;  // CiA 402 statusword bit 3
 constexpr std::uint16_t kStatusLimitBit = 0x0800;  // bit 11: internal limit active
-constexpr std::uint32_t kTpdo1Base = 0x180;
 }  // namespace
 
 ControllerNode::ControllerNode(control::ControllerCore& core, canopen::Master& master,
@@ -38,8 +39,8 @@ void ControllerNode::flush() noexcept {
 }
 
 void ControllerNode::handle(const can::Frame& f, std::int64_t now_ns, bool before_sync) noexcept {
-  if (f.id > kTpdo1Base && f.id < kTpdo1Base + 0x80) {
-    const int i = master_.index_of(static_cast<std::uint8_t>(f.id - kTpdo1Base));
+  if (f.id > canopen::kTpdo1CobIdBase && f.id < canopen::kTpdo1CobIdBase + 0x80) {
+    const int i = master_.index_of(static_cast<std::uint8_t>(f.id - canopen::kTpdo1CobIdBase));
     if (before_sync && i >= 0) ++stats_.feedback_late;  // its cycle is over: not this one's
     if (!before_sync && i == static_cast<int>(kDriveIndex)) feedback_ns_ = now_ns;
   }

@@ -4,11 +4,12 @@
 #include <cmath>
 #include <optional>
 
+#include "wtsim/canopen/pdo.hpp"
+
 namespace wtsim::bench {
 
 namespace {
 constexpr std::uint32_t kSyncId = 0x080;
-constexpr std::uint32_t kTpdo1Base = 0x180;
 constexpr std::uint32_t kRpdo1Base = 0x200;
 constexpr std::uint16_t kEmcyRpdoTimeout = 0x8250;  // CiA 301: RPDO timeout
 }  // namespace
@@ -52,7 +53,7 @@ void EmulatorNode::flush(bool withhold_tpdos) noexcept {
   for (std::size_t i = 0; i < count_; ++i) {
     canopen::DriveDevice& d = *machines_[i].device;
     if (d.pending() == 0) continue;
-    const std::uint32_t tpdo = kTpdo1Base + d.config().node_id;
+    const std::uint32_t tpdo = canopen::kTpdo1CobIdBase + d.config().node_id;
     can::Frame f;
     while (d.pop(f)) {
       if (withhold_tpdos && f.id == tpdo) {

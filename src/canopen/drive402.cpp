@@ -12,7 +12,6 @@ namespace {
 constexpr std::uint16_t kSwVoltageEnabled = 1u << 4;
 constexpr std::uint16_t kSwQuickStop = 1u << 5;  // active low: 0 = quick stop active
 constexpr std::uint16_t kSwWarning = 1u << 7;
-constexpr std::uint16_t kSwRemote = 1u << 9;
 constexpr std::uint16_t kSwTargetReached = 1u << 10;
 constexpr std::uint16_t kSwInternalLimit = 1u << 11;
 constexpr std::uint16_t kSwFollowsCommand = 1u << 12;  // CSP/CSV/CST: target used
@@ -319,7 +318,7 @@ std::uint16_t Drive402::statusword() const noexcept {
     sw |= kSwQuickStop;
   }
   if (signals_.warning) sw |= kSwWarning;
-  sw |= kSwRemote;
+  sw |= kStatuswordRemote;
   const bool enabled = state_ == DriveState::kOperationEnabled;
   if ((enabled && signals_.target_reached) ||
       (state_ == DriveState::kQuickStopActive && quick_stop_done_)) {

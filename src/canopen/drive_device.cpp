@@ -53,8 +53,6 @@ constexpr std::uint16_t kEmcyPdoTooLong = 0x8220;   // PDO length exceeded
 
 constexpr std::uint32_t kSyncCobIdValue = 0x00000080u;
 
-constexpr std::uint16_t kSwRemote = 0x0200;  // statusword bit 9
-
 std::string hex4(std::uint32_t v) {
   char b[12];
   std::snprintf(b, sizeof b, "%04X", v);
@@ -824,7 +822,7 @@ bool DriveDevice::local_enable(std::int64_t now_ns) noexcept {
 
 std::uint16_t DriveDevice::statusword() const noexcept {
   const std::uint16_t sw = drive_.statusword();
-  return local_ ? static_cast<std::uint16_t>(sw & ~kSwRemote) : sw;
+  return local_ ? static_cast<std::uint16_t>(sw & ~kStatuswordRemote) : sw;
 }
 
 // ---- the shaft ----

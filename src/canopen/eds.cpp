@@ -1,4 +1,5 @@
 #include "wtsim/canopen/eds.hpp"
+#include "wtsim/canopen/hex.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -9,19 +10,8 @@ namespace wtsim::canopen {
 namespace {
 
 // Upper-case hex digits, at least `digits` of them.
-std::string hex(std::uint64_t v, int digits = 1) {
-  std::string s;
-  do {
-    s.insert(s.begin(), "0123456789ABCDEF"[v & 0xF]);
-    v >>= 4;
-  } while (v != 0);
-  if (static_cast<int>(s.size()) < digits)
-    s.insert(0, static_cast<std::size_t>(digits) - s.size(), '0');
-  return s;
-}
-
 std::string hex4(std::uint32_t v) {
-  return hex(v, 4);
+  return hex_digits(v, 4);
 }
 
 void line(std::string& out, const char* key, const std::string& value) {
@@ -36,7 +26,7 @@ void line(std::string& out, const char* key, const std::string& value) {
 std::string number(DataType t, std::int64_t v) {
   if (t == DataType::kBoolean) return v ? "1" : "0";
   if (is_signed(t)) return std::to_string(v);
-  return "0x" + hex(static_cast<std::uint64_t>(v));
+  return "0x" + hex_digits(static_cast<std::uint64_t>(v));
 }
 
 std::string default_value(const EntrySpec& s) {
@@ -51,13 +41,13 @@ std::string default_value(const EntrySpec& s) {
     }
     default:
       if (s.node_id_relative)
-        return "$NODEID+0x" + hex(static_cast<std::uint64_t>(s.default_value));
+        return "$NODEID+0x" + hex_digits(static_cast<std::uint64_t>(s.default_value));
       return number(s.type, s.default_value);
   }
 }
 
 void entry_keys(std::string& out, const EntrySpec& s) {
-  line(out, "DataType", "0x" + hex(static_cast<unsigned>(s.type), 4));
+  line(out, "DataType", "0x" + hex_digits(static_cast<unsigned>(s.type), 4));
   line(out, "AccessType", to_string(s.access));
   if (s.type != DataType::kDomain) line(out, "DefaultValue", default_value(s));
   if (s.low_limit) line(out, "LowLimit", number(s.type, *s.low_limit));
@@ -114,10 +104,10 @@ std::string write_eds(const ObjectDictionary& od, const EdsInfo& info) {
   line(out, "ModifiedBy", info.created_by);
   out += "\n[DeviceInfo]\n";
   line(out, "VendorName", info.vendor_name);
-  line(out, "VendorNumber", "0x" + hex(info.vendor_number));
+  line(out, "VendorNumber", "0x" + hex_digits(info.vendor_number));
   line(out, "ProductName", info.product_name);
-  line(out, "ProductNumber", "0x" + hex(info.product_number));
-  line(out, "RevisionNumber", "0x" + hex(info.revision_number));
+  line(out, "ProductNumber", "0x" + hex_digits(info.product_number));
+  line(out, "RevisionNumber", "0x" + hex_digits(info.revision_number));
   line(out, "OrderCode", info.order_code);
   for (const unsigned r : kRates) {
     const bool on = std::find(info.baud_rates_kbit.begin(), info.baud_rates_kbit.end(), r) !=
@@ -133,7 +123,8 @@ std::string write_eds(const ObjectDictionary& od, const EdsInfo& info) {
   line(out, "NrOfTXPDO", std::to_string(tx));
   line(out, "LSS_Supported", "0");
   out += "\n[DummyUsage]\n";
-  for (int d = 1; d <= 7; ++d) line(out, ("Dummy" + hex(static_cast<unsigned>(d), 4)).c_str(), "0");
+  for (int d = 1; d <= 7; ++d)
+    line(out, ("Dummy" + hex_digits(static_cast<unsigned>(d), 4)).c_str(), "0");
   out += '\n';
 
   object_list(out, "MandatoryObjects", mandatory);
@@ -145,7 +136,7 @@ std::string write_eds(const ObjectDictionary& od, const EdsInfo& info) {
     const std::string name = hex4(o.index);
     out += '[' + name + "]\n";
     line(out, "ParameterName", o.name);
-    line(out, "ObjectType", "0x" + hex(static_cast<unsigned>(o.type)));
+    line(out, "ObjectType", "0x" + hex_digits(static_cast<unsigned>(o.type)));
     const auto first = std::find_if(entries.begin(), entries.end(),
                                     [&](const EntryInfo& e) { return e.index == o.index; });
     const auto last =
@@ -158,7 +149,7 @@ std::string write_eds(const ObjectDictionary& od, const EdsInfo& info) {
     line(out, "SubNumber", std::to_string(last - first));
     out += '\n';
     for (auto e = first; e != last; ++e) {
-      out += '[' + name + "sub" + hex(e->spec.subindex) + "]\n";
+      out += '[' + name + "sub" + hex_digits(e->spec.subindex) + "]\n";
       line(out, "ParameterName", e->spec.name);
       line(out, "ObjectType", "0x7");
       entry_keys(out, e->spec);

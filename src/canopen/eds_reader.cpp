@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "wtsim/canopen/eds.hpp"
+#include "wtsim/canopen/hex.hpp"
 
 namespace wtsim::canopen {
 
@@ -48,13 +49,6 @@ std::string quote(std::string_view s) {
   }
   if (s.size() > 60) q += "...";
   return q + "'";
-}
-
-std::string hex(std::uint32_t v, int digits) {
-  static constexpr char kDigits[] = "0123456789ABCDEF";
-  std::string s(static_cast<std::size_t>(digits), '0');
-  for (int i = digits - 1; i >= 0; --i, v >>= 4) s[static_cast<std::size_t>(i)] = kDigits[v & 0xF];
-  return s;
 }
 
 bool is_hex_digit(char c) {
@@ -506,7 +500,7 @@ std::vector<Listing> listings(const Context& c, const Ini& ini) {
       const auto index = static_cast<std::uint16_t>(n->value);
       const auto [it, fresh] = seen.emplace(index, v->line);
       if (!fresh)
-        c.fail(v->line, "0x" + hex(index, 4) + " listed again",
+        c.fail(v->line, "0x" + hex_digits(index, 4) + " listed again",
                "each object once (first at line " + std::to_string(it->second) + ")");
       out.push_back({index, v->line});
     }
@@ -558,8 +552,8 @@ ObjectSections object_sections(const Context& c, const Ini& ini) {
         const auto [it, fresh] = out.subs[o->index].emplace(o->sub, &s);
         if (!fresh)
           c.fail(s.line,
-                 "[" + s.name + "], subindex 0x" + hex(o->sub, 2) + " of 0x" + hex(o->index, 4) +
-                     " again",
+                 "[" + s.name + "], subindex 0x" + hex_digits(o->sub, 2) + " of 0x" +
+                     hex_digits(o->index, 4) + " again",
                  "each subindex once (first [" + it->second->name + "] at line " +
                      std::to_string(it->second->line) + ")");
         break;
@@ -572,7 +566,9 @@ ObjectSections object_sections(const Context& c, const Ini& ini) {
 EdsObject read_object(const Context& c, const Listing& l, const ObjectSections& all) {
   const auto sec = all.object.find(l.index);
   if (sec == all.object.end())
-    c.fail(l.line, "0x" + hex(l.index, 4) + " listed without a section [" + hex(l.index, 4) + "]",
+    c.fail(l.line,
+           "0x" + hex_digits(l.index, 4) + " listed without a section [" + hex_digits(l.index, 4) +
+               "]",
            "a section for each listed object");
   const Section& s = *sec->second;
   EdsObject o;
@@ -587,9 +583,10 @@ EdsObject read_object(const Context& c, const Listing& l, const ObjectSections& 
     case 0x5:
     case 0x7: {
       if (has_subs)
-        c.fail(subs->second.begin()->second->line,
-               "[" + subs->second.begin()->second->name + "] of the VAR 0x" + hex(l.index, 4),
-               "sub-sections of an ARRAY or RECORD only");
+        c.fail(
+            subs->second.begin()->second->line,
+            "[" + subs->second.begin()->second->name + "] of the VAR 0x" + hex_digits(l.index, 4),
+            "sub-sections of an ARRAY or RECORD only");
       EdsEntry e;
       e.name = o.name;
       e.line = s.line;
@@ -651,7 +648,7 @@ EdsObject read_object(const Context& c, const Listing& l, const ObjectSections& 
     if (count != o.entries.size())
       c.fail(sn->line,
              "SubNumber=" + sn->text + " with " + std::to_string(o.entries.size()) +
-                 " sub-sections [" + hex(l.index, 4) + "subN]",
+                 " sub-sections [" + hex_digits(l.index, 4) + "subN]",
              "SubNumber counting them");
   }
   return o;

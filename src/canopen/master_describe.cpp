@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <string>
 
+#include "wtsim/canopen/hex.hpp"
 #include "wtsim/canopen/master.hpp"
 
 namespace wtsim::canopen {
@@ -121,12 +122,6 @@ const char* to_string(MasterEventKind k) noexcept {
 }
 
 namespace {
-
-std::string hex(std::uint32_t v, int digits) {
-  char b[16];
-  std::snprintf(b, sizeof b, "0x%0*X", digits, static_cast<unsigned>(v));
-  return b;
-}
 
 std::string object(std::uint16_t index, std::uint8_t sub) {
   char b[16];

@@ -1,4 +1,5 @@
 #include "wtsim/canopen/object_dictionary.hpp"
+#include "wtsim/canopen/hex.hpp"
 
 #include <algorithm>
 #include <limits>
@@ -9,15 +10,8 @@ namespace wtsim::canopen {
 
 namespace {
 
-std::string hex(std::uint32_t v, int digits) {
-  static constexpr char kDigits[] = "0123456789ABCDEF";
-  std::string s(static_cast<std::size_t>(digits), '0');
-  for (int i = digits - 1; i >= 0; --i, v >>= 4) s[static_cast<std::size_t>(i)] = kDigits[v & 0xF];
-  return s;
-}
-
 std::string where(std::uint16_t index, std::uint8_t sub) {
-  return "0x" + hex(index, 4) + ":" + hex(sub, 2);
+  return "0x" + hex_digits(index, 4) + ":" + hex_digits(sub, 2);
 }
 
 bool is_number(DataType t) noexcept {
@@ -227,7 +221,8 @@ std::size_t ObjectDictionary::capacity(std::uint16_t index, std::uint8_t sub) co
 void ObjectDictionary::add_var(std::uint16_t index, EntrySpec spec) {
   if (spec.subindex != 0)
     throw std::invalid_argument("VAR " + where(index, spec.subindex) + ": subindex must be 0");
-  if (find_object(index)) throw std::invalid_argument("object 0x" + hex(index, 4) + " exists");
+  if (find_object(index))
+    throw std::invalid_argument("object 0x" + hex_digits(index, 4) + " exists");
   if (index == 0) throw std::invalid_argument("object index 0x0000 is not used");
   ObjectInfo o{index, ObjectType::kVar, spec.name};
   insert_entry(index, std::move(spec));
@@ -240,8 +235,9 @@ void ObjectDictionary::add_var(std::uint16_t index, EntrySpec spec) {
 
 void ObjectDictionary::add_object(std::uint16_t index, ObjectType type, std::string name) {
   if (type == ObjectType::kVar)
-    throw std::invalid_argument("object 0x" + hex(index, 4) + ": use add_var for a VAR");
-  if (find_object(index)) throw std::invalid_argument("object 0x" + hex(index, 4) + " exists");
+    throw std::invalid_argument("object 0x" + hex_digits(index, 4) + ": use add_var for a VAR");
+  if (find_object(index))
+    throw std::invalid_argument("object 0x" + hex_digits(index, 4) + " exists");
   if (index == 0) throw std::invalid_argument("object index 0x0000 is not used");
   const auto it =
       std::lower_bound(objects_.begin(), objects_.end(), index,
@@ -361,7 +357,7 @@ void ObjectDictionary::set_write_hook(std::uint16_t index, WriteHook hook) {
     storage_[i].hook = hook;
     any = true;
   }
-  if (!any) throw std::invalid_argument("object 0x" + hex(index, 4) + ": no such object");
+  if (!any) throw std::invalid_argument("object 0x" + hex_digits(index, 4) + ": no such object");
 }
 
 std::uint32_t ObjectDictionary::get_number(std::uint16_t index, std::uint8_t sub, DataType t,

@@ -5,6 +5,7 @@
 #include <initializer_list>
 #include <stdexcept>
 
+#include "wtsim/canopen/hex.hpp"
 #include "wtsim/canopen/object_dictionary.hpp"
 
 namespace wtsim::canopen {
@@ -14,12 +15,6 @@ constexpr std::uint8_t kMaxMappingEntries = 64;  // CiA 301: mapping sub0 is 0..
 
 bool is_mapping(std::uint16_t index) {
   return (index >= 0x1600 && index <= 0x1603) || (index >= 0x1A00 && index <= 0x1A03);
-}
-
-std::string hex(std::uint32_t v, int digits) {
-  char b[16];
-  std::snprintf(b, sizeof b, "0x%0*X", digits, v);
-  return b;
 }
 
 std::string object_text(std::uint16_t index, std::uint8_t sub) {

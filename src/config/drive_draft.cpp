@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "wtsim/canopen/drive402.hpp"
+#include "wtsim/canopen/hex.hpp"
 #include "wtsim/canopen/master.hpp"
 #include "wtsim/canopen/object_dictionary.hpp"
 #include "wtsim/canopen/pdo.hpp"
@@ -18,12 +19,6 @@ namespace {
 
 using State = Fact::State;
 constexpr std::uint32_t kNotValid = 0x80000000u;
-
-std::string hex(std::uint32_t v, int digits = 8) {
-  char b[16];
-  std::snprintf(b, sizeof b, "0x%0*X", digits, v);
-  return b;
-}
 
 // "0x6076" for subindex 0 of a VAR, "0x1016:01" for an entry.
 std::string object_name(std::uint16_t index, int sub = -1) {
@@ -66,7 +61,7 @@ std::string why_not(const Fact& f, const std::string& what) {
 }
 
 // A YAML double-quoted scalar.
-std::string quoted(const std::string& s) {
+std::string yaml_quoted(const std::string& s) {
   std::string q = "\"";
   for (const char c : s) {
     if (c == '"' || c == '\\') {
@@ -159,10 +154,11 @@ std::string layout_problem(const PdoFacts& p, const std::string& name, std::uint
   if (!p.cob_id.known()) {
     why.push_back(why_not(p.cob_id, name + "'s COB-ID"));
   } else if ((p.cob_id.value & kNotValid) != 0) {
-    why.push_back(name + " is not valid as it ships (COB-ID " + hex(p.cob_id.value) + ")");
+    why.push_back(name + " is not valid as it ships (COB-ID " + canopen::hex(p.cob_id.value, 8) +
+                  ")");
   } else if ((p.cob_id.value & 0x1FFFFFFFu) != cob) {
-    why.push_back(name + " is on COB-ID " + hex(p.cob_id.value & 0x1FFFFFFFu, 3) + ", not " +
-                  hex(cob, 3));
+    why.push_back(name + " is on COB-ID " + canopen::hex(p.cob_id.value & 0x1FFFFFFFu, 3) +
+                  ", not " + canopen::hex(cob, 3));
   }
   if (!p.transmission_type.known()) {
     why.push_back(why_not(p.transmission_type, name + "'s transmission type"));
@@ -263,7 +259,7 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
   } else {
     name = "node " + std::to_string(node);
   }
-  w.line("name: " + quoted(name) + "  # " +
+  w.line("name: " + yaml_quoted(name) + "  # " +
          (f.device_name.known() && !f.device_name.text.empty() ? "0x1008 device name" : "a label"));
   w.line("node_id: " + std::to_string(node));
   if (!o.eds_path.empty()) {
@@ -271,7 +267,7 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
         "The drive's EDS: offline (wtsim simulate, a campaign's prediction) the emulated "
         "drive is this drive's twin, and checks every write and the mapping as the drive "
         "will.");
-    w.line("eds: " + quoted(o.eds_path));
+    w.line("eds: " + yaml_quoted(o.eds_path));
     w.choose("eds: " + o.eds_path + " (offline, the drive's twin)");
   }
   w.line();
@@ -279,13 +275,14 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
   // ---- device type ----
   if (f.device_type.known()) {
     if ((f.device_type.value & 0xFFFFu) != 402) {
-      w.comment("CHECK: 0x1000 (device type) = " + hex(f.device_type.value) +
+      w.comment("CHECK: 0x1000 (device type) = " + canopen::hex(f.device_type.value, 8) +
                 ": its low 16 bits are " + std::to_string(f.device_type.value & 0xFFFFu) +
                 ", not 402: this is not a CiA 402 drive, and the master's start-up will refuse "
                 "it.");
-      w.choose("device type: 0x1000 = " + hex(f.device_type.value) + " is NOT a CiA 402 drive");
+      w.choose("device type: 0x1000 = " + canopen::hex(f.device_type.value, 8) +
+               " is NOT a CiA 402 drive");
     } else {
-      w.comment("0x1000 (device type) = " + hex(f.device_type.value) +
+      w.comment("0x1000 (device type) = " + canopen::hex(f.device_type.value, 8) +
                 ": a CiA 402 drive (the master checks the low 16 bits, 402).");
     }
   } else {
@@ -358,14 +355,14 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
     if (canopen::si_unit_velocity_exponent(v)) {  // 10^e min^-1
       unit_known = true;
       const std::string rpm = power_of_ten(e);
-      w.comment("0x60A9 (SI unit velocity) = " + hex(v) + ": one 0x606C unit is 10^" +
+      w.comment("0x60A9 (SI unit velocity) = " + canopen::hex(v, 8) + ": one 0x606C unit is 10^" +
                 std::to_string(e) + " min^-1; the master reads it back at start-up.");
       w.line("velocity_unit_rpm: " + rpm);
       w.line("verify_velocity_unit: true");
-      w.choose("velocity_unit_rpm: " + rpm + " (0x60A9 = " + hex(v) +
+      w.choose("velocity_unit_rpm: " + rpm + " (0x60A9 = " + canopen::hex(v, 8) +
                "), verify_velocity_unit: true");
     } else {
-      w.comment("CHECK: 0x60A9 (SI unit velocity) = " + hex(v) + ": prefix 10^" +
+      w.comment("CHECK: 0x60A9 (SI unit velocity) = " + canopen::hex(v, 8) + ": prefix 10^" +
                 std::to_string(e) + ", " + unit_code_name((v >> 16) & 0xFFu) + " per " +
                 unit_code_name((v >> 8) & 0xFFu) +
                 ": not a power of ten of min^-1, so the velocity unit could not be told. Put "
@@ -373,7 +370,7 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
                 "per revolution of the encoder; the manual says which).");
       w.line("velocity_unit_rpm: 1  # CHECK");
       w.line("verify_velocity_unit: false  # the unit is not 10^e min^-1");
-      w.choose("velocity_unit_rpm: 1 CHECK (0x60A9 = " + hex(v) +
+      w.choose("velocity_unit_rpm: 1 CHECK (0x60A9 = " + canopen::hex(v, 8) +
                " is not 10^e min^-1: the unit could not be told)");
     }
   }
@@ -425,10 +422,10 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
         "0x1018:01 vendor id and 0x1018:02 product code: the master checks them at "
         "start-up.");
     w.line("identity:");
-    w.line("  vendor_id: " + hex(f.vendor_id.value));
-    w.line("  product_code: " + hex(f.product_code.value));
-    w.choose("identity: vendor " + hex(f.vendor_id.value) + ", product " +
-             hex(f.product_code.value) + " (0x1018)");
+    w.line("  vendor_id: " + canopen::hex(f.vendor_id.value, 8));
+    w.line("  product_code: " + canopen::hex(f.product_code.value, 8));
+    w.choose("identity: vendor " + canopen::hex(f.vendor_id.value, 8) + ", product " +
+             canopen::hex(f.product_code.value, 8) + " (0x1018)");
   } else {
     const Fact& bad = f.vendor_id.known() ? f.product_code : f.vendor_id;
     w.not_found(
@@ -436,15 +433,17 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
         ": the identity is not checked.");
     w.choose("identity: not checked (0x1018 not found)");
   }
-  if (f.revision.known()) w.comment("revision number (0x1018:03) " + hex(f.revision.value));
-  if (f.serial.known()) w.comment("serial number (0x1018:04) " + hex(f.serial.value));
+  if (f.revision.known())
+    w.comment("revision number (0x1018:03) " + canopen::hex(f.revision.value, 8));
+  if (f.serial.known()) w.comment("serial number (0x1018:04) " + canopen::hex(f.serial.value, 8));
   w.line();
 
   // ---- spin-up ----
   // (The master reads 0x6502 itself at each start-up and chooses the same way: no key.)
   w.line("# --- spin-up (the master reads 0x6502 at each start-up and chooses as here) ---");
   const SpinUpMode spin = spin_up_mode(f);
-  const std::string modes = f.supported_modes.known() ? hex(f.supported_modes.value) : "";
+  const std::string modes =
+      f.supported_modes.known() ? canopen::hex(f.supported_modes.value, 8) : "";
   switch (spin) {
     case SpinUpMode::kCsv:
       w.comment("spin-up: CSV (mode 9): 0x6502 (supported modes) = " + modes +
@@ -495,7 +494,7 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
     x.sub = 1;
     x.size = 4;
     const std::uint32_t v = (std::uint32_t{o.master_node} << 16) | o.master_consumer_ms;
-    x.value = hex(v);
+    x.value = canopen::hex(v, 8);
     x.comments.push_back(
         "0x1016:01 (consumer heartbeat): the drive watches the master's "
         "heartbeat (node " +
@@ -503,11 +502,12 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
         std::to_string(o.master_consumer_ms) + " ms: (" + std::to_string(o.master_node) +
         " << 16) | " + std::to_string(o.master_consumer_ms) + "." +
         (f.consumer_heartbeat.known() && f.consumer_heartbeat.value != v
-             ? " It ships as " + hex(f.consumer_heartbeat.value) + "."
+             ? " It ships as " + canopen::hex(f.consumer_heartbeat.value, 8) + "."
              : ""));
     writes.push_back(x);
-    w.choose("sdo_writes 0x1016:01 = " + hex(v) + " (the drive watches the master, node " +
-             std::to_string(o.master_node) + ", " + std::to_string(o.master_consumer_ms) + " ms)");
+    w.choose("sdo_writes 0x1016:01 = " + canopen::hex(v, 8) +
+             " (the drive watches the master, node " + std::to_string(o.master_node) + ", " +
+             std::to_string(o.master_consumer_ms) + " ms)");
   } else {
     write_notes.push_back(
         "NOT FOUND: " + why_not(f.consumer_heartbeat, "0x1016:01 (consumer heartbeat)") +
@@ -583,9 +583,9 @@ DriveDraft draft_drive_file(const DriveFacts& f, const DraftOptions& o) {
         x.index = comm;
         x.sub = 1;
         x.size = 4;
-        x.value = hex(p.cob_id.value | kNotValid);
+        x.value = canopen::hex(p.cob_id.value | kNotValid, 8);
         x.comments.push_back(
-            pdo + " (COB-ID " + hex(p.cob_id.value & 0x1FFFFFFFu, 3) +
+            pdo + " (COB-ID " + canopen::hex(p.cob_id.value & 0x1FFFFFFFu, 3) +
             ") is valid as the drive ships" + (mapped.empty() ? "" : ", " + list_text(mapped)) +
             ": the master does not use it, so it is made not valid (bit 31) and " +
             (tx ? "does not load the bus."
@@ -802,7 +802,7 @@ Fact probe_fact(const canopen::ProbeResult& r, std::uint16_t index, std::uint8_t
       break;
     case canopen::ProbeOutcome::kAborted: {
       const std::uint32_t c = p->abort_code;
-      const std::string code = hex(c) + " (" + canopen::abort_text(c) + ")";
+      const std::string code = canopen::hex(c, 8) + " (" + canopen::abort_text(c) + ")";
       if (!p->aborted_by_client &&
           (c == canopen::abort_code::kNoObject || c == canopen::abort_code::kNoSubindex)) {
         f.state = State::kAbsent;

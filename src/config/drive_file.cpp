@@ -8,20 +8,16 @@
 #include <stdexcept>
 
 #include "wtsim/bench/bus_config.hpp"
+#include "wtsim/canopen/hex.hpp"
 #include "wtsim/config/yaml_reader.hpp"
 
 namespace wtsim::config {
 namespace {
 
-std::string hex(std::int64_t v) {
-  char b[24];
-  std::snprintf(b, sizeof b, "0x%llX", static_cast<unsigned long long>(v));
-  return b;
-}
-
 std::string range_text(std::int64_t min, std::int64_t max, bool in_hex) {
-  return "an integer in [" + (in_hex ? hex(min) : std::to_string(min)) + ", " +
-         (in_hex ? hex(max) : std::to_string(max)) + "]";
+  return "an integer in [" +
+         (in_hex ? canopen::hex(static_cast<std::uint64_t>(min)) : std::to_string(min)) + ", " +
+         (in_hex ? canopen::hex(static_cast<std::uint64_t>(max)) : std::to_string(max)) + "]";
 }
 
 // An integer, decimal or 0x hexadecimal, in [min, max]; a leading 0 (octal to YAML) is refused.

@@ -106,6 +106,9 @@ constexpr std::optional<std::int8_t> si_unit_velocity_exponent(std::uint32_t si_
 // of ten. Real-time safe.
 std::optional<std::int8_t> velocity_unit_exponent(double rpm) noexcept;
 
+// Statusword bit 9, remote: the drive follows the controlword (CiA 402 6041h).
+inline constexpr std::uint16_t kStatuswordRemote = 1u << 9;
+
 // Controlword values of the commands (bits 4..15 zero).
 namespace controlword {
 inline constexpr std::uint16_t kShutdown = 0x0006;

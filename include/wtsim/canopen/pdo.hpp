@@ -60,6 +60,8 @@ enum class PdoDirection : std::uint8_t { kReceive, kTransmit };
 inline constexpr std::uint32_t kPdoNotValid = 0x80000000u;  // COB-ID bit 31
 inline constexpr std::uint32_t kPdoNoRtr = 0x40000000u;     // COB-ID bit 30: no RTR allowed
 inline constexpr std::uint8_t kPdoMaxEntries = 8;
+// TPDO1's COB-ID in the predefined connection set: 0x180 + node id (CiA 301 7.3.5).
+inline constexpr std::uint32_t kTpdo1CobIdBase = 0x180;
 
 // A mapping entry: (index << 16) | (subindex << 8) | length in bits.
 constexpr std::uint32_t pdo_map_entry(std::uint16_t index, std::uint8_t subindex,

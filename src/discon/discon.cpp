@@ -85,12 +85,12 @@ Discon::Discon(const DisconConfig& c) : c_(c) {
   dlerror();
   void* sym = dlsym(handle_, "DISCON");
   if (sym == nullptr) {
-    const char* why = dlerror();
+    const char* error_text = dlerror();  // freed by the next dl call: copied first
+    const std::string why = error_text != nullptr ? error_text : "dlsym found nothing";
     dlclose(handle_);
     handle_ = nullptr;
     throw std::runtime_error("DISCON library " + c.library +
-                             ": no symbol DISCON, the Bladed-style entry point (" +
-                             (why != nullptr ? why : "dlsym found nothing") + ")");
+                             ": no symbol DISCON, the Bladed-style entry point (" + why + ")");
   }
   entry_ = reinterpret_cast<Entry>(sym);  // NOLINT: dlsym's object pointer to a function
   infile_z_ = c.infile;

@@ -27,6 +27,9 @@ lib=$work/build/libdiscon.so
 sed "s|nrel-5mw/Cp_Ct_Cq|$root/config/turbines/nrel-5mw/Cp_Ct_Cq|" "$root/config/turbines/nrel-5mw.yaml" >"$work/turbine.yaml"
 printf 'controller:\n  type: discon\n  library: %s\n  infile: %s\n' "$lib" "$rosco/NREL-5MW/DISCON.IN" >>"$work/turbine.yaml"
 cd "$work"  # ROSCO writes its files here
+# A sanitized build: ROSCO's own allocations are its (lsan.supp; the slow unwinder, as ROSCO is
+# built without frame pointers).
+export LSAN_OPTIONS="suppressions=$root/tests/rosco/lsan.supp:fast_unwind_on_malloc=0${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 fail=0
 run() {  # name args...
   local name=$1

@@ -60,13 +60,7 @@ std::string hex4(std::uint32_t v) {
 }
 
 EntrySpec var(std::string name, DataType t, Access a, bool mappable, std::int64_t def = 0) {
-  EntrySpec s;
-  s.name = std::move(name);
-  s.type = t;
-  s.access = a;
-  s.pdo_mappable = mappable;
-  s.default_value = def;
-  return s;
+  return entry_spec(std::move(name), t, a, def, mappable);
 }
 
 EntrySpec limited(EntrySpec s, std::int64_t low, std::int64_t high) {

@@ -102,21 +102,7 @@ bool Master::begin_spin_up(std::int64_t now_ns) noexcept {
   }
   speed_report_.mode = mode;
   phase_ = MasterPhase::kSpinningUp;
-  seq_clear();
-  const DriveUnits& u = n.plan.units;
-  if (mode == kModePv) {
-    const auto ramp = static_cast<std::uint32_t>(std::max(1, u.velocity_raw(c.accel_radps2)));
-    seq_add(false, 0x6083, 0, 4, ramp);
-    seq_add(false, 0x6084, 0, 4, ramp);
-    seq_add(false, 0x60FF, 0, 4, static_cast<std::uint32_t>(u.velocity_raw(c.target_radps)));
-  }
-  seq_add(false, 0x6060, 0, 1, static_cast<std::uint8_t>(mode));
-  seq_add(true, 0x6061, 0, 1, static_cast<std::uint8_t>(mode));
-  velocity_ref_radps_ = w0;
-  ramp_radps2_ = c.accel_radps2;
-  last_cycle_ns_ = now_ns;
-  speed_step_ = SpeedStep::kSelect;
-  seq_pending_ = true;  // from the next cycle: the RPDO2 with 0x60FF acted first
+  begin_speed_mode(n, mode, w0, c.target_radps, c.accel_radps2, now_ns);
   return true;
 }
 
@@ -137,22 +123,27 @@ bool Master::begin_ramp_stop(std::int64_t now_ns) noexcept {
   speed_limit_ns_ =
       static_cast<std::int64_t>(std::llround(1.5 * std::abs(w) / c.decel_radps2 * 1e9)) +
       c.hold_ns + c.margin_ns;
+  begin_speed_mode(n, mode, w, 0.0, c.decel_radps2, now_ns);
+  return true;
+}
+
+void Master::begin_speed_mode(Node& n, std::int8_t mode, double from_radps, double to_radps,
+                              double ramp_radps2, std::int64_t now_ns) noexcept {
   seq_clear();
   const DriveUnits& u = n.plan.units;
   if (mode == kModePv) {
-    const auto ramp = static_cast<std::uint32_t>(std::max(1, u.velocity_raw(c.decel_radps2)));
+    const auto ramp = static_cast<std::uint32_t>(std::max(1, u.velocity_raw(ramp_radps2)));
     seq_add(false, 0x6083, 0, 4, ramp);
     seq_add(false, 0x6084, 0, 4, ramp);
-    seq_add(false, 0x60FF, 0, 4, 0);
+    seq_add(false, 0x60FF, 0, 4, static_cast<std::uint32_t>(u.velocity_raw(to_radps)));
   }
   seq_add(false, 0x6060, 0, 1, static_cast<std::uint8_t>(mode));
   seq_add(true, 0x6061, 0, 1, static_cast<std::uint8_t>(mode));
-  velocity_ref_radps_ = w;
-  ramp_radps2_ = c.decel_radps2;
+  velocity_ref_radps_ = from_radps;
+  ramp_radps2_ = ramp_radps2;
   last_cycle_ns_ = now_ns;
   speed_step_ = SpeedStep::kSelect;
   seq_pending_ = true;  // from the next cycle: the RPDO2 with 0x60FF acted first
-  return true;
 }
 
 void Master::speed_cycle(Node& n, std::int16_t target, std::int64_t now_ns, std::int16_t& torque,

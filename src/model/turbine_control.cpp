@@ -92,7 +92,7 @@ TurbineSteadyState steady_state(const Turbine& turbine, double wind_mps) {
     op.generator_torque_nm = turbine.generator_torque_bench(op.speed_radps, 0.0) * p.capacity_scale;
     return op;
   }
-  const BaselineController law(p.baseline);
+  const BaselineController& law = *turbine.baseline_law();
   const double n_s = p.capacity_scale;
   const double min_pitch = std::max(p.baseline.pitch.min_deg, p.pitch_actuator.min_deg);
   const double max_pitch = std::min(p.baseline.pitch.max_deg, p.pitch_actuator.max_deg);

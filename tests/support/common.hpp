@@ -22,13 +22,7 @@ inline constexpr double kPeriod = 0.04;         // Table 1's control period T (s
 
 inline canopen::EntrySpec spec(std::string name, canopen::DataType t, canopen::Access a,
                                std::int64_t def = 0, bool mappable = false) {
-  canopen::EntrySpec s;
-  s.name = std::move(name);
-  s.type = t;
-  s.access = a;
-  s.default_value = def;
-  s.pdo_mappable = mappable;
-  return s;
+  return canopen::entry_spec(std::move(name), t, a, def, mappable);
 }
 
 // A list of problems, one per line, for a failure message.

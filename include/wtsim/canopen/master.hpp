@@ -586,6 +586,10 @@ class Master {
   void seq_done(std::int64_t now_ns) noexcept;
   bool begin_spin_up(std::int64_t now_ns) noexcept;
   bool begin_ramp_stop(std::int64_t now_ns) noexcept;
+  // The switch of node n into its speed loop (mode: CSV or PV), the reference ramping from
+  // from_radps to to_radps at ramp_radps2 (PV: 6083/6084/60FF written first); spin-up and stop.
+  void begin_speed_mode(Node& n, std::int8_t mode, double from_radps, double to_radps,
+                        double ramp_radps2, std::int64_t now_ns) noexcept;
   void speed_cycle(Node& n, std::int16_t target, std::int64_t now_ns, std::int16_t& torque,
                    bool& send_velocity) noexcept;
   MasterError speed_error(const Node& n, MasterErrorKind k, StartupStep s) const noexcept;

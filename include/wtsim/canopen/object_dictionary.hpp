@@ -34,6 +34,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace wtsim::canopen {
@@ -112,6 +113,18 @@ struct EntrySpec {
   bool node_id_relative = false;   // the default is $NODEID + default_value (e.g. a COB-ID)
   std::optional<std::int64_t> low_limit, high_limit;  // integer types: the SDO-writable range
 };
+
+// The spec of an integer entry, the fields a dictionary is usually built from; the rest as above.
+inline EntrySpec entry_spec(std::string name, DataType type, Access access,
+                            std::int64_t default_value = 0, bool pdo_mappable = false) {
+  EntrySpec s;
+  s.name = std::move(name);
+  s.type = type;
+  s.access = access;
+  s.default_value = default_value;
+  s.pdo_mappable = pdo_mappable;
+  return s;
+}
 
 struct EntryInfo {
   std::uint16_t index = 0;

@@ -90,6 +90,10 @@ class Turbine {
   double cp_max() const { return cp_max_; }
   double tsr_opt() const { return tsr_opt_; }
   const TurbineParams& params() const { return p_; }
+  // generator.law baseline: the built-in controller's torque law (null otherwise).
+  const BaselineController* baseline_law() const noexcept {
+    return baseline_ ? &*baseline_ : nullptr;
+  }
 
  private:
   TurbineParams p_;

@@ -61,6 +61,7 @@ protection:               # the controller's protective logic (include/wtsim/con
 #   excitation: prbs      # DIR): prbs | multisine, added to the compensated command in its window
 #   amplitude_nm: 2.0     # 2 % of the drives' 100 N m rated torque
 #   duration_s: 10.0      # with compensation.design: identified, the phase the design comes from
+#   max_duration_s: 20.0  # on a loaded host: on until min_rows usable rows, 20 s at most
 can:                      # the CANopen bus (include/wtsim/bench/bus_config.hpp)
   drive_file: ../drives/wtsim-emulated.yaml                # the drive motor, node 1
   generator_file: ../drives/wtsim-emulated-generator.yaml  # the generator, node 2

@@ -412,9 +412,10 @@ int run(const Options& o) {
   if (!o.identify.empty()) {
     const std::filesystem::path dir(o.identify);
     std::filesystem::create_directories(dir);
+    const double end = tuning && tuning->window_end_s ? *tuning->window_end_s : excitation.end_s();
     const std::string run = o.config + " on " + o.interface + " (its identification window, " +
-                            std::to_string(excitation.start_s) + " to " +
-                            std::to_string(excitation.end_s()) + " s)";
+                            std::to_string(excitation.start_s) + " to " + std::to_string(end) +
+                            " s)";
     if (identified) {
       sim::write_identification(*identified, run, s.controller.tuning.k0_min,
                                 (dir / "identification.json").string(),

@@ -41,8 +41,10 @@ int run_simulate(const SimulateOptions& o) {
       const std::filesystem::path dir(o.out);
       const control::ExcitationConfig& x = s.controller.excitation;
       char window[96];
+      const sim::Metrics& m = r.metrics;
+      const double end = m.tuning && m.tuning->window_end_s ? *m.tuning->window_end_s : x.end_s();
       std::snprintf(window, sizeof window, " (its identification window, %g to %g s)", x.start_s,
-                    x.end_s());
+                    end);
       sim::write_identification(*r.identification, (dir / "telemetry.csv").string() + window,
                                 s.controller.tuning.k0_min, (dir / "identification.json").string(),
                                 (dir / "identified-bench.yaml").string());

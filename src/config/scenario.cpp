@@ -379,6 +379,8 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     x.amplitude_nm = id->number("amplitude_nm", Range{0.0, 1e6, true, false});
     x.start_s = id->number("start_s", Range{0.0, s.duration_s, false, true}, x.start_s);
     x.duration_s = id->number("duration_s", Range{0.0, s.duration_s - x.start_s, true, false});
+    x.max_duration_s =
+        id->number("max_duration_s", Range{x.duration_s, s.duration_s - x.start_s}, x.duration_s);
     x.prbs_order = id->integer("prbs_order", 2, 24, x.prbs_order);
     x.prbs_hold_cycles = id->integer("prbs_hold_cycles", 1, 1000, x.prbs_hold_cycles);
     x.components = id->integer("components", 1, control::Excitation::kMaxComponents, x.components);

@@ -44,11 +44,14 @@ constexpr std::array<std::uint32_t, 25> kTaps = {
 }  // namespace
 
 Excitation::Excitation(const ExcitationConfig& c, double period_s)
-    : c_(c), enabled_(c.enabled()), start_(c.start_s), end_(c.end_s()) {
+    : c_(c), enabled_(c.enabled()), start_(c.start_s), end_(c.latest_end_s()) {
   if (!(period_s > 0.0)) bad("period", "a period > 0 s");
   if (!std::isfinite(c.amplitude_nm) || c.amplitude_nm < 0.0) bad("amplitude_nm", "a value >= 0");
   if (!std::isfinite(c.start_s) || c.start_s < 0.0) bad("start_s", "a time >= 0");
   if (!std::isfinite(c.duration_s) || c.duration_s < 0.0) bad("duration_s", "a duration >= 0");
+  if (!std::isfinite(c.max_duration_s) || c.max_duration_s < 0.0) {
+    bad("max_duration_s", "a duration >= 0");
+  }
   if (c.kind == ExcitationConfig::Kind::kPrbs) {
     if (c.prbs_order < 2 || c.prbs_order > 24) bad("prbs_order", "an integer in [2, 24]");
     if (c.prbs_hold_cycles < 1 || c.prbs_hold_cycles > 1000) {
@@ -109,6 +112,7 @@ void Excitation::reset() noexcept {
   if (state_ == 0) state_ = 1;
   held_ = 0;
   level_ = 0.0;
+  end_ = c_.latest_end_s();
 }
 
 double Excitation::next(double t) noexcept {

@@ -108,6 +108,7 @@ void SelfTuning::reset() noexcept {
   estimator_.reset();
   excitation_.reset();
   current_ = next_ = initial_;
+  window_open_ = excitation_.config().enabled();
   window_pending_ = excitation_.config().enabled() &&
                     (c_.mode == DesignMode::kIdentified || !(initial_ == configured_));
   last_switch_s_ = -1e300;
@@ -237,8 +238,18 @@ model::CompensationDesign SelfTuning::candidate_design(
 
 const model::CompensationDesign* SelfTuning::due(double t) noexcept {
   pending_ = false;
+  if (window_open_ && t >= excitation_.config().end_s()) {
+    // The window's end, or later when it is extendable and its cycles (late, held, missed) have
+    // not yet given every candidate delay its usable rows.
+    const ExcitationConfig& x = excitation_.config();
+    if (!x.extendable() || t >= x.latest_end_s() || estimator_.estimate().enough_rows) {
+      excitation_.close(t);
+      window_open_ = false;
+      stats_.window_end_s = t;
+    }
+  }
   if (window_pending_) {
-    if (t < excitation_.config().end_s()) return nullptr;
+    if (window_open_) return nullptr;
     // The window's end: the mode's design (the estimate, when determined), else configured.
     window_pending_ = false;
     next_ = configured_;
@@ -301,7 +312,10 @@ void SelfTuning::switched(double t, bool applied) noexcept {
 void SelfTuning::observe(const ident::CycleSample& s) noexcept {
   switch (c_.mode) {
     case DesignMode::kConfigured:
-      return;
+      // Only to count the extendable window's usable rows (due()).
+      if (!window_open_ || !excitation_.config().extendable()) return;
+      if (s.time_s < excitation_.config().start_s) return;
+      break;
     case DesignMode::kIdentified:
       if (stats_.identification_done) return;
       if (s.time_s < excitation_.config().start_s) return;

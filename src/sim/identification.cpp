@@ -118,7 +118,7 @@ IdentificationSpan identification_span(const control::ControllerConfig& cc) {
   const control::ExcitationConfig& x = cc.excitation;
   IdentificationSpan s;
   s.from_s = x.start_s - (cc.tuning.k0_max + 2) * cc.design.period_s;
-  s.to_s = x.end_s();
+  s.to_s = x.latest_end_s();
   s.tolerance_s = 1e-6 * cc.design.period_s;
   return s;
 }

@@ -216,6 +216,9 @@ void from_json(const json& tj, Tuning& t) {
   t.mode = tj.at("mode").get<std::string>();
   t.configured = design_from_json(tj.at("configured"));
   t.used = design_from_json(tj.at("used"));
+  if (const auto w = tj.find("window_end_s"); w != tj.end() && !w->is_null()) {
+    t.window_end_s = w->get<double>();
+  }
   t.redesigns = tj.at("redesigns").get<std::uint32_t>();
   t.redesigned_at_s = tj.at("redesigned_at_s").get<std::vector<double>>();
   t.estimate = estimate_from_json(tj.at("estimate"));
@@ -226,6 +229,7 @@ void to_json(json& j, const Tuning& t) {
   j = {{"mode", t.mode},
        {"configured", design_json(t.configured)},
        {"used", design_json(t.used)},
+       {"window_end_s", t.window_end_s ? json(*t.window_end_s) : json(nullptr)},
        {"redesigns", t.redesigns},
        {"redesigned_at_s", t.redesigned_at_s},
        {"estimate", estimate_json(t.estimate)},

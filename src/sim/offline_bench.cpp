@@ -24,6 +24,7 @@
 #include "wtsim/emulator/emulator_core.hpp"
 #include "wtsim/model/reference_turbine.hpp"
 #include "wtsim/model/turbine_control.hpp"
+#include "wtsim/sim/identification.hpp"
 
 namespace wtsim::sim {
 
@@ -493,18 +494,23 @@ RunResult run_offline(const BenchConfig& s) {
 
 ident::Result identify_window(std::span<const control::ControlRecord> records,
                               const control::ControllerConfig& cc) {
-  const control::ExcitationConfig& x = cc.excitation;
-  const double from = x.start_s - (cc.tuning.k0_max + 2) * cc.design.period_s;
-  const double eps = 1e-6 * cc.design.period_s;
+  // The span, up to the window's last excited cycle: an extended window closes when it has
+  // its rows (control::SelfTuning), at its latest end otherwise.
+  const IdentificationSpan span = identification_span(cc);
+  double last = -1.0;
+  for (const control::ControlRecord& r : records) {
+    if (span.holds(r.time_s) && (r.flags & control::kRecordExcited) != 0) last = r.time_s;
+  }
+  const double to =
+      last >= 0.0 ? last + span.tolerance_s : cc.excitation.end_s() - span.tolerance_s;
   std::vector<ident::CycleSample> samples;
   for (const control::ControlRecord& r : records) {
-    if (r.time_s >= from - eps && r.time_s < x.end_s() - eps) {
-      samples.push_back(control::cycle_sample(r));
-    }
+    if (span.holds(r.time_s) && r.time_s < to) samples.push_back(control::cycle_sample(r));
   }
   ident::IdentifyOptions o;
   o.k0_min = cc.tuning.k0_min;
   o.k0_max = cc.tuning.k0_max;
+  o.min_rows = cc.tuning.min_rows;
   o.period_s = cc.design.period_s;
   return ident::identify(samples, o);
 }
@@ -521,7 +527,7 @@ std::size_t metrics_settle_samples(const BenchConfig& s) {
   const control::ControllerConfig& cc = s.controller;
   double from = s.settle_s;
   if (cc.excitation.enabled()) {
-    from = std::max(from, cc.excitation.end_s() + cc.tuning.switch_ramp_s);
+    from = std::max(from, cc.excitation.latest_end_s() + cc.tuning.switch_ramp_s);
   }
   return static_cast<std::size_t>(from / cc.design.period_s);
 }
@@ -537,6 +543,7 @@ std::optional<Tuning> tuning_record(const control::ControllerCore& core,
   t.configured = design_record(cc.design);
   t.used = design_record(st.design());
   const control::SelfTuningStats& ss = st.stats();
+  if (ss.window_end_s >= 0.0) t.window_end_s = ss.window_end_s;
   t.redesigns = ss.redesigns;
   for (std::uint32_t i = 0; i < std::min<std::uint32_t>(ss.redesigns, ss.kMaxLogged); ++i) {
     t.redesigned_at_s.push_back(ss.log[i].time_s);

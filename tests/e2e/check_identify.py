@@ -8,8 +8,8 @@
            identify on its telemetry agrees (or refuses it for the same reason when --identify
            did): the same k0, lambda0 within 0.05 of each other and of the plant's, J_s within
            3 % of the plant's.
-  scene 2: compensation.design identified: one redesign, at the window's end, to k0 = 3; the run
-           completed.
+  scene 2: compensation.design identified: one redesign, at the window's end (10 s, or up to
+           18 s when late cycles left it short of rows), to k0 = 3; the run completed.
 Prints the figures. Exit 1 on the first failure."""
 import json
 import sys
@@ -103,7 +103,12 @@ def main(out):
         check(t.get("mode") == "identified", "scene 2: the summary records the identified mode")
         check(t.get("redesigns") == 1, "scene 2: one redesign")
         at = (t.get("redesigned_at_s") or [None])[0]
-        check(at is not None and 10.0 <= at < 10.2, f"scene 2: at the window's end (10 s): {at}")
+        end = t.get("window_end_s")
+        print(f"     scene 2: the window closed at {end} s (10 s, extended to 18 s at most)")
+        check(end is not None and 10.0 <= end < 18.1,
+              f"scene 2: the window closed between 10 and 18 s: {end}")
+        check(at is not None and end is not None and abs(at - end) < 1e-6,
+              f"scene 2: the redesign at the window's end ({end} s): {at}")
         check(used.get("k0") == PLANT["k0"], f"scene 2: the design used has k0 = {PLANT['k0']}")
         check(abs(used.get("lambda", 9) - PLANT["lambda"]) <= 0.05,
               "scene 2: the design used has lambda within 0.05 of the plant's")

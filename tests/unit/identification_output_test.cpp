@@ -112,6 +112,8 @@ TEST(IdentificationOutput, TheSpanOfAWindow) {
   EXPECT_TRUE(s.holds(69.96));
   EXPECT_FALSE(s.holds(9.56));
   EXPECT_FALSE(s.holds(70.0));
+  cc.excitation.max_duration_s = 90.0;  // extendable: to its latest end
+  EXPECT_NEAR(identification_span(cc).to_s, 100.0, 1e-12);
 }
 
 }  // namespace

@@ -227,6 +227,7 @@ TEST(Scenario, SelfTuningKeysAreRead) {
                                              "identification.amplitude_nm=3",
                                              "identification.start_s=5",
                                              "identification.duration_s=20",
+                                             "identification.max_duration_s=45",
                                              "identification.prbs_order=9",
                                              "identification.prbs_hold_cycles=3",
                                              "identification.components=12",
@@ -251,6 +252,8 @@ TEST(Scenario, SelfTuningKeysAreRead) {
   EXPECT_EQ(x.amplitude_nm, 3.0);
   EXPECT_EQ(x.start_s, 5.0);
   EXPECT_EQ(x.duration_s, 20.0);
+  EXPECT_EQ(x.max_duration_s, 45.0);
+  EXPECT_EQ(x.latest_end_s(), 50.0);
   EXPECT_EQ(x.prbs_order, 9);
   EXPECT_EQ(x.prbs_hold_cycles, 3);
   EXPECT_EQ(x.components, 12);
@@ -267,6 +270,8 @@ TEST(Scenario, SelfTuningKeysAreRead) {
   EXPECT_EQ(i.controller.excitation.kind, control::ExcitationConfig::Kind::kPrbs);
   EXPECT_EQ(i.controller.excitation.start_s, 0.0);
   EXPECT_EQ(i.controller.excitation.end_s(), 10.0);
+  EXPECT_EQ(i.controller.excitation.latest_end_s(), 10.0);  // not extended unless asked
+  EXPECT_FALSE(i.controller.excitation.extendable());
   const control::SelfTuningConfig defaults;
   EXPECT_EQ(i.controller.tuning.k0_min, defaults.k0_min);
   EXPECT_EQ(i.controller.tuning.k0_max, defaults.k0_max);
@@ -315,6 +320,11 @@ TEST(Scenario, SelfTuningRefusalsNameTheKey) {
               HasSubstr("key 'identification.duration_s': found '10'"));
   EXPECT_THAT(with({"identification.start_s=300"}),
               HasSubstr("key 'identification.start_s': found '300'"));
+  EXPECT_THAT(with({"identification.max_duration_s=9"}),
+              HasSubstr("key 'identification.max_duration_s': found '9', expected a number in "
+                        "[10, 300]"));
+  EXPECT_THAT(with({"identification.start_s=280", "identification.max_duration_s=30"}),
+              HasSubstr("key 'identification.max_duration_s': found '30'"));
   EXPECT_THAT(with({"identification.duration_s=0"}),
               HasSubstr("key 'identification.duration_s': found '0'"));
   EXPECT_THAT(with({"identification.amplitude_nm=0"}),

@@ -17,6 +17,7 @@
 
 #include "common.hpp"
 #include "wtsim/control/controller_core.hpp"
+#include "wtsim/sim/offline_bench.hpp"
 
 namespace wtsim::control {
 namespace {
@@ -623,6 +624,79 @@ TEST(SelfTuningLoop, IdentifiedSaysWhyWhenTooManyCyclesAreMissed) {
   EXPECT_EQ(tuning.refusal_text(st.identification_refusal, st.identification),
             "too few rows: 180 of 200 (rows left out: 60: missing cycles 48, faulted 0, limited "
             "0, held feedback 0, late 12)");
+}
+
+// The same loaded loop with an extendable window (max_duration_s 20 s): instead of refusing at
+// 10 s with 180 rows, the window goes on until the estimate has its 200. Counted by hand (k0 = 3,
+// as above): every 20 slots add 15 rows, a skipped slot s costing the rows of s - 1 (late) and s
+// to s + 3 (gaps); at slot 250 the window has 180, slots 250..253 add 4, 254..258 (the skip at
+// 255) none, and the 200th row is that of slot 274 (184 + 16): the window closes at the first
+// cycle after it, slot 275's being skipped, slot 276.
+TEST(SelfTuningLoop, AnExtendableWindowGoesOnUntilItHasItsRows) {
+  ControllerConfig c = loop_config(DesignMode::kIdentified, 2.0, 0.0, 10.0);
+  c.excitation.max_duration_s = 20.0;
+  std::vector<std::size_t> skip;
+  for (std::size_t k = 15; k < 600; k += 20) skip.push_back(k);
+  const LoadedLoop run = run_loaded(c, 600, skip, {}, 0.0);
+  const SelfTuningStats& st = run.stats;
+  ASSERT_TRUE(st.identification_done);
+  const ident::RecursiveEstimate& e = st.identification;
+  EXPECT_EQ(st.identification_refusal, TuningRefusal::kNone)
+      << SelfTuning(c.tuning, c.excitation, c.design).refusal_text(st.identification_refusal, e);
+  EXPECT_EQ(e.rows, 200u);
+  EXPECT_NEAR(st.window_end_s, 276 * kPeriod, 1e-9);
+  EXPECT_EQ(st.redesigns, 1u);
+  EXPECT_NEAR(st.log[0].time_s, 276 * kPeriod, 1e-9);
+  EXPECT_EQ(run.design.delay_cycles, 3);
+  EXPECT_NEAR(run.design.delay_fraction, 0.7, e.lambda_half_width);
+  EXPECT_NEAR(run.design.shaft_inertia_kgm2, 0.8, e.inertia_half_width);
+  // Excited exactly until the close.
+  for (const ControlRecord& r : run.records) {
+    ASSERT_EQ((r.flags & kRecordExcited) != 0, r.time_s < st.window_end_s - 1e-9) << r.time_s;
+  }
+}
+
+// An extendable window that never gets its rows closes at its latest end, and says why: an
+// overrun every 8 slots costs the winner 5 rows of 8.
+TEST(SelfTuningLoop, AnExtendableWindowClosesAtItsLatestEnd) {
+  ControllerConfig c = loop_config(DesignMode::kIdentified, 2.0, 0.0, 10.0);
+  c.excitation.max_duration_s = 12.0;
+  std::vector<std::size_t> skip;
+  for (std::size_t k = 5; k < 400; k += 8) skip.push_back(k);
+  const LoadedLoop run = run_loaded(c, 400, skip, {}, 0.0);
+  const SelfTuningStats& st = run.stats;
+  ASSERT_TRUE(st.identification_done);
+  EXPECT_EQ(st.identification_refusal, TuningRefusal::kTooFewRows);
+  EXPECT_FALSE(st.identification_applied);
+  EXPECT_EQ(run.design, c.design);
+  // The first cycle at or after 12 s: slot 300, unless skipped (slot 301 then).
+  const bool skipped = std::find(skip.begin(), skip.end(), 300u) != skip.end();
+  EXPECT_NEAR(st.window_end_s, (skipped ? 301 : 300) * kPeriod, 1e-9);
+}
+
+// Configured mode with an extendable window: the estimator counts the rows (and only that), so
+// the window, and the records the batch identification takes after the run, go on as long.
+TEST(SelfTuningLoop, ConfiguredExtendsItsWindowToo) {
+  ControllerConfig c = loop_config(DesignMode::kConfigured, 2.0, 0.0, 10.0);
+  c.excitation.max_duration_s = 20.0;
+  std::vector<std::size_t> skip;
+  for (std::size_t k = 15; k < 600; k += 20) skip.push_back(k);
+  const LoadedLoop run = run_loaded(c, 600, skip, {}, 0.0);
+  EXPECT_NEAR(run.stats.window_end_s, 276 * kPeriod, 1e-9);
+  EXPECT_EQ(run.stats.redesigns, 0u);
+  EXPECT_EQ(run.design, c.design);
+  // The batch estimate after the run (wtsim-controller --identify) takes the window as it ran:
+  // the plant, on at least its 200 rows.
+  const ident::Result batch = sim::identify_window(run.records, c);
+  ASSERT_TRUE(batch.ok()) << batch.reason;
+  EXPECT_GE(batch.estimate->cycles, 200u);
+  EXPECT_EQ(batch.estimate->k0, 3);
+  EXPECT_NEAR(batch.estimate->lambda, 0.7, 0.02);
+  c.excitation.max_duration_s = 0.0;  // not extendable: the window's end as configured
+  const LoadedLoop fixed = run_loaded(c, 600, skip, {}, 0.0);
+  EXPECT_NEAR(fixed.stats.window_end_s, 250 * kPeriod, 1e-9);
+  const ident::Result short_of_rows = sim::identify_window(fixed.records, c);
+  EXPECT_EQ(short_of_rows.refusal, ident::Refusal::kGaps) << short_of_rows.reason;
 }
 
 // Tracking: a redesign when the estimate is determined and the design outside its region, at

@@ -11,8 +11,12 @@
 //              N when the band holds fewer), Schroeder phases phi_i = -pi i (i - 1)/N for a low
 //              crest factor; each of amplitude amplitude sqrt(2/N), so that its RMS is the PRBS's
 //
-// Active for t in [start_s, start_s + duration_s); zero outside.
+// Active for t in [start_s, end), zero outside: end is start_s + duration_s, or later when the
+// window is extended (max_duration_s > duration_s): it then stays open until its owner closes it
+// (close(), SelfTuning: once the cycles have given the identification its usable rows), at
+// start_s + max_duration_s at the latest.
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -32,8 +36,14 @@ struct ExcitationConfig {
   double min_frequency_hz = 0.1;
   double max_frequency_hz = 5.0;  // <= the Nyquist frequency 1/(2T)
   std::uint32_t seed = 1;         // the LFSR's start state (a non-zero one is derived from it)
+  // The longest the window may run when its cycles have not given the identification its
+  // usable rows by start_s + duration_s (cycles late, feedback held): at most start_s + this.
+  // Not above duration_s: the window is never extended.
+  double max_duration_s = 0.0;
 
-  double end_s() const { return start_s + duration_s; }
+  double end_s() const { return start_s + duration_s; }  // the window's end, unless extended
+  double latest_end_s() const { return start_s + std::max(duration_s, max_duration_s); }
+  bool extendable() const { return max_duration_s > duration_s; }
   bool enabled() const { return kind != Kind::kNone && duration_s > 0.0; }
 };
 
@@ -51,7 +61,12 @@ class Excitation {
   // advances one bit every hold_cycles calls inside the window).
   double next(double t) noexcept;
   bool active(double t) const noexcept { return enabled_ && t >= start_ && t < end_; }
-  // Real-time safe: back to the start of the sequence.
+  // Real-time safe. The window ends at t (no later than its latest end): active() is false from
+  // t on.
+  void close(double t) noexcept { end_ = std::min(end_, t); }
+  // The window's end: its latest until closed.
+  double end_s() const noexcept { return end_; }
+  // Real-time safe: back to the start of the sequence, the window open to its latest end.
   void reset() noexcept;
 
   const ExcitationConfig& config() const noexcept { return c_; }

@@ -36,6 +36,14 @@
 // configured design (configured), the estimate when determined and the configured design
 // otherwise (identified; tracking then goes on).
 //
+// The window's end. At start_s + duration_s, or, when the excitation is extendable
+// (max_duration_s > duration_s), at the first cycle after that at which the estimate has its
+// rows (RecursiveEstimate::enough_rows: min_rows of the winner's, and the common rows; cycles
+// late, held or missed give none), by start_s + max_duration_s at the latest (an estimate a
+// cycle until then): a loaded host lengthens the window rather than
+// leaving the identification short of rows. In configured mode the estimator then runs over
+// the window only to count them. SelfTuningStats::window_end_s records when it closed.
+//
 // The switch is bumpless: the new filters start in the steady state under the present Delta T
 // (Strategy::redesign), and the difference between the last command and the new design's first
 // is added as an offset that ramps to zero over switch_ramp_s, no faster than half the
@@ -101,6 +109,9 @@ struct SelfTuningStats {
   static constexpr std::size_t kMaxLogged = 16;
   std::uint32_t redesigns = 0;
   std::array<Redesign, kMaxLogged> log{};  // the first kMaxLogged
+  // When the excitation's window closed (negative while open, or without one): its end, or
+  // later when it was extended until the estimator had its rows (ExcitationConfig).
+  double window_end_s = -1.0;
   // identified: the estimate at the end of the phase, and whether it was applied.
   bool identification_done = false;
   bool identification_applied = false;
@@ -157,7 +168,8 @@ class SelfTuning {
   SelfTuningConfig c_;
   Excitation excitation_;
   model::CompensationDesign configured_, initial_, current_, next_;
-  bool window_pending_ = false;  // the window's end is still to come
+  bool window_open_ = false;     // the excitation's window has not closed
+  bool window_pending_ = false;  // the design decision at the window's end is still to come
   double target_inertia_;
   ident::RecursiveIdentifier estimator_;
   double last_switch_s_ = -1e300;

@@ -33,9 +33,10 @@ std::string bench_fragment_yaml(const ident::Estimate& e, const std::string& run
 void write_identification(const ident::Result& r, const std::string& run, int k0_min,
                           const std::string& json_path, const std::string& fragment_path);
 
-// The records an identification window's estimate takes: from k0_max + 2 cycles before the
-// excitation's start (the taps' history) to its end, with a tolerance of 1e-6 of a period at
-// both ends. Meaningful when cc.excitation.enabled().
+// The records an identification window's estimate may take: from k0_max + 2 cycles before the
+// excitation's start (the taps' history) to its latest end (an extendable window closes when
+// it has its rows: identify_window takes the records up to the last excited one), with a
+// tolerance of 1e-6 of a period at both ends. Meaningful when cc.excitation.enabled().
 struct IdentificationSpan {
   double from_s = 0.0;
   double to_s = 0.0;

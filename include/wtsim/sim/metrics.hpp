@@ -91,6 +91,9 @@ struct Tuning {
   std::string mode;  // configured, identified, tracking
   DesignRecord configured;
   DesignRecord used;  // in effect at the end
+  // When the identification window closed (its end, or later when extended); none without one,
+  // or when the run stopped before it.
+  std::optional<double> window_end_s;
   std::uint32_t redesigns = 0;
   std::vector<double> redesigned_at_s;  // the first control::SelfTuningStats::kMaxLogged
   std::optional<EstimateRecord> estimate;

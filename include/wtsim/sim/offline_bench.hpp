@@ -143,8 +143,10 @@ Metrics deviation_metrics(const BenchConfig& s, const Telemetry& tel, Metrics ba
 RunResult recorded_run(const BenchConfig& s, std::vector<control::ControlRecord> records);
 
 // The batch identification (ident::identify, as `wtsim identify` on the telemetry) of a run's
-// identification window: the records in [start_s, end_s) and the k0_max + 2 before it (the taps'
-// history), over the self-tuning's k0 range.
+// identification window: the records from the k0_max + 2 cycles before its start (the taps'
+// history) to its last excited cycle (an extendable window's end is the run's: records before
+// start_s + duration_s when none is flagged excited), over the self-tuning's k0 range and with
+// its min_rows.
 ident::Result identify_window(std::span<const control::ControlRecord> records,
                               const control::ControllerConfig& cc);
 // The run's design and estimates (batch: identify_window's result, when there is a window): none
@@ -152,7 +154,8 @@ ident::Result identify_window(std::span<const control::ControlRecord> records,
 // (wtsim-controller's summary).
 std::optional<Tuning> tuning_record(const control::ControllerCore& core,
                                     const ident::Result* batch);
-// The metrics window's first sample: after settle_s, and after the identification window and the
+// The metrics window's first sample: after settle_s, and after the identification window (its
+// latest end, an extendable one's included: the window is known before the run) and the
 // switch's ramp (the excitation is not the turbine's).
 std::size_t metrics_settle_samples(const BenchConfig& s);
 

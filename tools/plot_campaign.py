@@ -11,7 +11,9 @@ runs have tuning (compensation.design, an identification window): the deviation 
 over the matched design's, against the plant's lambda0, a panel per plant k0 (groups with tuning
 get no time plots: their runs differ in the plant, not only in the strategy and the multiple).
 For every group of real-time runs (wtsim campaign --realtime): each run's speed and acceleration
-beside the offline bench's prediction (GROUP_prediction.png).
+beside the offline bench's prediction (GROUP_prediction.png). When the runs' turbine has
+published steady states, or the runs span three wind speeds or more: the power curve, rotor
+speed and pitch against wind speed, the published points beside them (power_curve.png).
 """
 import csv
 import json
@@ -226,6 +228,48 @@ def plot_prediction_group(group, runs, root, out):
     save(fig, out, f"{group}_prediction.png", rect=(0, 0, 1, 0.95))
 
 
+def plot_power_curve(name, runs, out):
+    """The emulated turbine's means over each run's metrics window against its mean wind: the
+    electrical power, the rotor speed and the pitch (POWER_CURVE.png). A group of runs at three
+    or more wind speeds is a line, other runs are markers per strategy; the turbine file's
+    published steady states are drawn beside them."""
+    panels = (("power_kw", "electrical power (kW)"), ("rotor_rpm", "rotor speed (rpm)"),
+              ("pitch_deg", "pitch (deg)"))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7.5, 9), sharex=True)
+    groups = {}
+    for r in runs:
+        groups.setdefault(r["group"], []).append(r)
+    for g, members in groups.items():
+        winds = {round(r["metrics"]["turbine"]["wind_mps"], 6) for r in members}
+        sweep = len(winds) >= 3 and len(winds) == len(members)
+        by_strategy = {}
+        for r in members:
+            by_strategy.setdefault(r["strategy"], []).append(r)
+        for strategy, rs in by_strategy.items():
+            rs = sorted(rs, key=lambda r: r["metrics"]["turbine"]["wind_mps"])
+            x = [r["metrics"]["turbine"]["wind_mps"] for r in rs]
+            for ax, (key, _) in zip(axes, panels):
+                y = [r["metrics"]["turbine"][key] for r in rs]
+                label = f"{g} ({strategy})"
+                if sweep:
+                    ax.plot(x, y, "-o", ms=3, lw=1.2, label=label)
+                else:
+                    ax.plot(x, y, "s", ms=5, mfc="none", label=label)
+    published = next((r["published"] for r in runs if r.get("published")), None)
+    if published:
+        states = published["steady_states"]
+        for ax, (key, _) in zip(axes, panels):
+            ax.plot([p["wind_mps"] for p in states], [p[key] for p in states], "kx", ms=9,
+                    mew=2, label=published["source"])
+    for ax, (_, ylabel) in zip(axes, panels):
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7, loc="lower right")
+    axes[-1].set_xlabel("mean wind over the metrics window (m/s)")
+    fig.suptitle(f"{name}: the emulated turbine against wind speed")
+    save(fig, out, "power_curve.png", rect=(0, 0, 1, 0.96))
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: plot_campaign.py CAMPAIGN_OUTPUT_DIR")
@@ -237,6 +281,11 @@ def main():
     groups = {}
     for r in summary["runs"]:
         groups.setdefault(r["group"], []).append(r)
+    turbine = [r for r in summary["runs"]
+               if r["metrics"].get("turbine") and r["metrics"]["stable"]]
+    if turbine and (any(r.get("published") for r in turbine) or
+                    len({r["metrics"]["turbine"]["wind_mps"] for r in turbine}) >= 3):
+        plot_power_curve(summary["campaign"], turbine, out)
     tuned = [r for r in summary["runs"] if r["metrics"].get("tuning") and r.get("plant")]
     if tuned:
         plot_design_ratio(summary["campaign"], tuned, out)

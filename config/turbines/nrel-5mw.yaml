@@ -47,3 +47,9 @@ pitch:
     min_deg: 0.0                     # PC_MinPit
     max_deg: 90.0                    # PC_MaxPit
     rate_limit_degps: 8.0            # PC_MaxRat 0.1396263 rad/s
+published:                           # drawn beside the bench's on the power-curve figures
+  source: OpenFAST steady states with the baseline controller, 94.4 % generator efficiency
+  steady_states:
+    - {wind_mps: 8, rotor_rpm: 9.00, pitch_deg: 0.0, power_kw: 1681}
+    - {wind_mps: 14, rotor_rpm: 12.1, pitch_deg: 8.13, power_kw: 5000}
+    - {wind_mps: 25, rotor_rpm: 12.1, pitch_deg: 23.05, power_kw: 5000}

@@ -63,6 +63,10 @@ RunRecord make_record(const Run& r, const sim::Metrics& m, double wall_s) {
   rec.metrics = m;
   rec.wall_s = wall_s;
   rec.telemetry = "runs/" + r.id + "/telemetry.csv";
+  if (c.input == control::ControllerConfig::Input::kWind) {
+    rec.published_source = r.scenario.turbine.published_source;
+    rec.published = r.scenario.turbine.published;
+  }
   return rec;
 }
 
@@ -92,6 +96,18 @@ void to_json(json& j, const RunRecord& r) {
   j["metrics"] = r.metrics;
   j["wall_s"] = r.wall_s;
   j["telemetry"] = r.telemetry;
+  if (r.published.empty()) {
+    j["published"] = nullptr;
+  } else {
+    json states = json::array();
+    for (const model::TurbineParams::PublishedState& st : r.published) {
+      states.push_back({{"wind_mps", st.wind_mps},
+                        {"rotor_rpm", st.rotor_rpm},
+                        {"pitch_deg", st.pitch_deg},
+                        {"power_kw", st.power_kw}});
+    }
+    j["published"] = {{"source", r.published_source}, {"steady_states", states}};
+  }
   if (!r.realtime) {
     j["realtime"] = nullptr;
     return;
@@ -138,6 +154,16 @@ void from_json(const json& j, RunRecord& r) {
   r.metrics = j.at("metrics").get<sim::Metrics>();
   r.wall_s = j.at("wall_s").get<double>();
   r.telemetry = j.at("telemetry").get<std::string>();
+  r.published_source.clear();
+  r.published.clear();
+  if (j.contains("published") && !j.at("published").is_null()) {  // absent before it
+    const json& p = j.at("published");
+    r.published_source = p.at("source").get<std::string>();
+    for (const json& e : p.at("steady_states")) {
+      r.published.push_back({e.at("wind_mps").get<double>(), e.at("rotor_rpm").get<double>(),
+                             e.at("pitch_deg").get<double>(), e.at("power_kw").get<double>()});
+    }
+  }
   r.realtime.reset();
   if (j.contains("realtime") && !j.at("realtime").is_null()) {  // absent before it
     const json& x = j.at("realtime");

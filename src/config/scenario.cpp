@@ -168,6 +168,26 @@ model::TurbineParams read_turbine(const MapReader& t) {
       (p.pitch_deg < p.pitch_actuator.min_deg || p.pitch_deg > p.pitch_actuator.max_deg)) {
     t.fail("pitch_deg", "a start pitch within the actuator's [min_deg, max_deg]");
   }
+  if (auto pub = t.optional_map("published")) {
+    p.published_source = pub->string("source");
+    const YAML::Node list = pub->raw("steady_states");
+    const std::string what = "a list of {wind_mps, rotor_rpm, pitch_deg, power_kw} entries";
+    if (!list.IsDefined() || !list.IsSequence() || list.size() == 0) {
+      pub->fail("steady_states", what);
+    }
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const MapReader e =
+          pub->map_at(list[i], pub->key_path("steady_states") + "[" + std::to_string(i) + "]");
+      model::TurbineParams::PublishedState st;
+      st.wind_mps = e.number("wind_mps", positive());
+      st.rotor_rpm = e.number("rotor_rpm", non_negative());
+      st.pitch_deg = e.number("pitch_deg", Range{-10.0, 90.0});
+      st.power_kw = e.number("power_kw", non_negative());
+      e.finish();
+      p.published.push_back(st);
+    }
+    pub->finish();
+  }
   t.finish();
   return p;
 }

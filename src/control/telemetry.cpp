@@ -8,16 +8,16 @@ namespace wtsim::control {
 
 const char* control_record_csv_header() {
   return "time_s,wind_mps,speed_radps,accel_radps2,aero_torque_nm,generator_torque_nm,"
-         "delta_torque_nm,command_nm,drive_torque_nm,applied_torque_nm,flags,fault";
+         "delta_torque_nm,command_nm,drive_torque_nm,applied_torque_nm,flags,fault,pitch_deg";
 }
 
 int format_control_record(const control::ControlRecord& r, char* buf, std::size_t size) {
   const std::string_view fault = control::to_string(r.fault);
-  return std::snprintf(buf, size, "%.6f,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%u,%.*s",
+  return std::snprintf(buf, size, "%.6f,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%u,%.*s,%.9g",
                        r.time_s, r.wind_mps, r.speed_radps, r.accel_radps2, r.aero_torque_nm,
                        r.generator_torque_nm, r.delta_torque_nm, r.command_nm, r.drive_torque_nm,
                        r.applied_torque_nm, static_cast<unsigned>(r.flags),
-                       static_cast<int>(fault.size()), fault.data());
+                       static_cast<int>(fault.size()), fault.data(), r.pitch_deg);
 }
 
 std::optional<ControlRecord> parse_control_record(std::string_view line, std::string* error) {
@@ -27,9 +27,9 @@ std::optional<ControlRecord> parse_control_record(std::string_view line, std::st
                                            "delta_torque_nm", "command_nm",
                                            "drive_torque_nm", "applied_torque_nm",
                                            "flags",           "fault"};
-  std::string_view cols[12];
+  std::string_view cols[kControlRecordColumns];
   std::size_t n = 0, from = 0;
-  while (n < 12) {
+  while (n < kControlRecordColumns) {
     const std::size_t comma = line.find(',', from);
     cols[n++] =
         line.substr(from, comma == std::string_view::npos ? std::string_view::npos : comma - from);
@@ -40,9 +40,10 @@ std::optional<ControlRecord> parse_control_record(std::string_view line, std::st
     if (error != nullptr) *error = what;
     return std::nullopt;
   };
-  if (n < 12)
-    return fail("12 columns (" + std::string(control_record_csv_header()) + "), found " +
-                std::to_string(n));
+  if (n < kControlRecordColumns) {
+    return fail(std::to_string(kControlRecordColumns) + " columns (" +
+                std::string(control_record_csv_header()) + "), found " + std::to_string(n));
+  }
   double v[10];
   for (std::size_t i = 0; i < 10; ++i) {
     const std::string s(cols[i]);
@@ -66,6 +67,12 @@ std::optional<ControlRecord> parse_control_record(std::string_view line, std::st
     cause = parse_fault_cause(fault);
   }
   if (!cause) return fail("column fault: a fault cause or none, found '" + fault + "'");
+  const std::string pitch(cols[12]);
+  char* pitch_end = nullptr;
+  const double pitch_deg = std::strtod(pitch.c_str(), &pitch_end);
+  if (pitch.empty() || pitch_end != pitch.c_str() + pitch.size()) {
+    return fail("column pitch_deg: a number, found '" + pitch + "'");
+  }
   ControlRecord r;
   r.time_s = v[0];
   r.wind_mps = v[1];
@@ -79,6 +86,7 @@ std::optional<ControlRecord> parse_control_record(std::string_view line, std::st
   r.applied_torque_nm = v[9];
   r.flags = static_cast<std::uint8_t>(f);
   r.fault = *cause;
+  r.pitch_deg = pitch_deg;
   return r;
 }
 

@@ -210,6 +210,15 @@ void to_json(json& j, const Metrics& m) {
     j[f.key] = v ? json(*v) : json(nullptr);
   }
   j["tuning"] = m.tuning ? json(*m.tuning) : json(nullptr);
+  if (m.turbine) {
+    const TurbineMeans& t = *m.turbine;
+    j["turbine"] = {{"wind_mps", t.wind_mps},
+                    {"rotor_rpm", t.rotor_rpm},
+                    {"pitch_deg", t.pitch_deg},
+                    {"power_kw", t.power_kw}};
+  } else {
+    j["turbine"] = nullptr;
+  }
 }
 
 void from_json(const json& tj, Tuning& t) {
@@ -258,6 +267,11 @@ void from_json(const json& j, Metrics& m) {
   for (const CounterField& f : kCounterFields) m.*f.value = c.at(f.key).get<std::uint64_t>();
   if (j.contains("tuning") && !j.at("tuning").is_null()) {  // absent in results before it
     m.tuning = j.at("tuning").get<Tuning>();
+  }
+  if (j.contains("turbine") && !j.at("turbine").is_null()) {  // absent in results before it
+    const json& t = j.at("turbine");
+    m.turbine = TurbineMeans{t.at("wind_mps").get<double>(), t.at("rotor_rpm").get<double>(),
+                             t.at("pitch_deg").get<double>(), t.at("power_kw").get<double>()};
   }
   if (j.at("acc_dev_rms").is_null()) return;
   Deviations& d = m.deviations.emplace();

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <istream>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <utility>
 
@@ -346,7 +347,23 @@ Metrics deviation_metrics(const BenchConfig& s, const Telemetry& tel, Metrics ba
                         &tel.ref_accel,
                         &tel.ref_aligned_speed,
                         &tel.ref_aligned_accel};
-  return compute_metrics(in, std::move(base));
+  Metrics m = compute_metrics(in, std::move(base));
+  const std::size_t from = in.settle_samples;
+  if (s.controller.input == control::ControllerConfig::Input::kWind && from < tel.records.size()) {
+    const model::TurbineParams& p = s.turbine;
+    TurbineMeans t;
+    for (std::size_t k = from; k < tel.records.size(); ++k) {
+      const control::ControlRecord& r = tel.records[k];
+      t.wind_mps += r.wind_mps;
+      t.rotor_rpm += r.speed_radps / p.gearbox_ratio * 60.0 / (2.0 * std::numbers::pi);
+      t.pitch_deg += r.pitch_deg;
+      t.power_kw += p.generator_efficiency * r.generator_torque_nm * p.capacity_scale *
+                    r.speed_radps / 1000.0;
+    }
+    const auto n = static_cast<double>(tel.records.size() - from);
+    m.turbine = TurbineMeans{t.wind_mps / n, t.rotor_rpm / n, t.pitch_deg / n, t.power_kw / n};
+  }
+  return m;
 }
 
 RunResult recorded_run(const BenchConfig& s, std::vector<control::ControlRecord> records) {
@@ -639,9 +656,11 @@ Telemetry parse_telemetry_csv(std::istream& in, const std::string& name) {
     if (!rec) throw std::runtime_error(name + ":" + std::to_string(n) + ": " + error);
     t.records.push_back(*rec);
     if (!refs) continue;
-    // The four columns after the record's twelve.
+    // The four columns after the record's.
     std::size_t pos = 0;
-    for (int c = 0; c < 12 && pos != std::string::npos; ++c) pos = line.find(',', pos + (c > 0));
+    for (std::size_t c = 0; c < control::kControlRecordColumns && pos != std::string::npos; ++c) {
+      pos = line.find(',', pos + (c > 0 ? 1 : 0));
+    }
     double v[4];
     const char* p = pos == std::string::npos ? nullptr : line.c_str() + pos;
     for (double& x : v) {

@@ -216,7 +216,7 @@ TEST_F(IdentifyCli, BadInputNamesFileLineAndColumn) {
   f = write("short-line.csv", header + "\n" + first + "\n1.0,2.0\n");
   r = run_process({WTSIM_BIN, "identify", f});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.err, HasSubstr(f + ":3: 2 fields, the header has 16"));
+  EXPECT_THAT(r.err, HasSubstr(f + ":3: 2 fields, the header has 17"));
   // No such file.
   r = run_process({WTSIM_BIN, "identify", "/nonexistent/run.csv"});
   EXPECT_EQ(r.exit_code, 2);

@@ -433,15 +433,19 @@ TEST(RecordedRun, TelemetryReadBackGivesTheOfflineReferencesAndMetrics) {
 TEST(RecordedRun, ParseControlRecordNamesTheBadColumn) {
   std::string error;
   EXPECT_FALSE(control::parse_control_record("0.04,8,100", &error));
-  EXPECT_NE(error.find("12 columns"), std::string::npos) << error;
-  EXPECT_FALSE(control::parse_control_record("0.04,8,abc,0,0,0,0,0,0,0,0,none", &error));
+  EXPECT_NE(error.find("13 columns"), std::string::npos) << error;
+  EXPECT_FALSE(control::parse_control_record("0.04,8,abc,0,0,0,0,0,0,0,0,none,0", &error));
   EXPECT_NE(error.find("speed_radps"), std::string::npos) << error;
-  EXPECT_FALSE(control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,300,none", &error));
+  EXPECT_FALSE(control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,300,none,0", &error));
   EXPECT_NE(error.find("flags"), std::string::npos) << error;
-  EXPECT_FALSE(control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,4,melted", &error));
+  EXPECT_FALSE(control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,4,melted,0", &error));
   EXPECT_NE(error.find("fault"), std::string::npos) << error;
-  const auto ok = control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,4,overspeed,1,2", &error);
+  EXPECT_FALSE(control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,4,none,steep", &error));
+  EXPECT_NE(error.find("column pitch_deg: a number, found 'steep'"), std::string::npos) << error;
+  const auto ok =
+      control::parse_control_record("0.04,8,1,0,0,0,0,0,0,0,4,overspeed,12.5,2", &error);
   ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->pitch_deg, 12.5);
   EXPECT_EQ(ok->fault, control::FaultCause::kOverspeed);
   EXPECT_EQ(ok->flags, 4);
 }

@@ -71,8 +71,19 @@ TEST(TurbineEnvelope, BenchSteadyStatesAgainstOpenFast) {
   struct Point {
     double wind, rpm, pitch, kw, power_tol;
   };
-  for (const Point& p : {Point{8.0, 9.00, 0.0, 1681.0, 0.03}, Point{14.0, 12.1, 8.13, 5000.0, 0.01},
-                         Point{25.0, 12.1, 23.05, 5000.0, 0.01}}) {
+  const std::vector<Point> points = {Point{8.0, 9.00, 0.0, 1681.0, 0.03},
+                                     Point{14.0, 12.1, 8.13, 5000.0, 0.01},
+                                     Point{25.0, 12.1, 23.05, 5000.0, 0.01}};
+  // The turbine file publishes the same, for the figures.
+  const auto& published = scenario({}).turbine.published;
+  ASSERT_EQ(published.size(), points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    EXPECT_EQ(published[i].wind_mps, points[i].wind);
+    EXPECT_EQ(published[i].rotor_rpm, points[i].rpm);
+    EXPECT_EQ(published[i].pitch_deg, points[i].pitch);
+    EXPECT_EQ(published[i].power_kw, points[i].kw);
+  }
+  for (const Point& p : points) {
     const RunResult r = run_offline(scenario(
         {"wind.type=constant", "duration_s=120", "wind.mean_mps=" + std::to_string(p.wind)}));
     ASSERT_TRUE(r.metrics.stable()) << p.wind << " m/s: " << r.metrics.stop_reason;
@@ -86,6 +97,21 @@ TEST(TurbineEnvelope, BenchSteadyStatesAgainstOpenFast) {
     EXPECT_NEAR(rpm, p.rpm, 0.01 * p.rpm) << p.wind << " m/s";
     EXPECT_NEAR(pitch, p.pitch, 1.0) << p.wind << " m/s";
     EXPECT_NEAR(kw, p.kw, p.power_tol * p.kw) << p.wind << " m/s";
+    // The run's metrics give the same means over their window (the power curve's points): the
+    // run after its settle_s of 5 s.
+    ASSERT_TRUE(r.metrics.turbine);
+    const TurbineMeans& tm = *r.metrics.turbine;
+    const auto m = static_cast<std::size_t>(r.metrics.evaluated_cycles);
+    ASSERT_NEAR(static_cast<double>(m), 115.0 / 0.04, 2.0);
+    const double m_rpm = tail_mean(r, m, [](const auto& c) { return c.speed_radps; }) / 97.0 *
+                         60.0 / (2.0 * std::numbers::pi);
+    EXPECT_NEAR(tm.wind_mps, p.wind, 1e-9);
+    EXPECT_NEAR(tm.rotor_rpm, m_rpm, 1e-9 * m_rpm);
+    EXPECT_NEAR(tm.pitch_deg, tail_mean(r, m, [](const auto& c) { return c.pitch_deg; }), 1e-9);
+    const double m_kw = tail_mean(r, m, [](const auto& c) {
+      return 0.944 * c.generator_torque_nm * 500.0 * c.speed_radps / 1000.0;
+    });
+    EXPECT_NEAR(tm.power_kw, m_kw, 1e-9 * m_kw);
   }
 }
 

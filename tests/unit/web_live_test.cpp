@@ -661,7 +661,7 @@ std::string parse_error(const std::string& text, const std::string& name) {
 
 TEST(TelemetryCsv, ErrorsNameTheFileAndTheLine) {
   const std::string header = sim::telemetry_csv_header();  // with its newline
-  const std::string good = "0.040000,8,100,0,0,0,0,0,0,0,0,none,100,0,100,0\n";
+  const std::string good = "0.040000,8,100,0,0,0,0,0,0,0,0,none,0,100,0,100,0\n";
   {
     std::istringstream in(header + good);
     ASSERT_EQ(sim::parse_telemetry_csv(in, "ok.csv").records.size(), 1u);
@@ -675,21 +675,21 @@ TEST(TelemetryCsv, ErrorsNameTheFileAndTheLine) {
 
   // A record that is not one, on line 3 (after the header and a good line).
   const std::string bad =
-      parse_error(header + good + "0.08,8,abc,0,0,0,0,0,0,0,0,none,1,2,3,4\n", "bad.csv");
+      parse_error(header + good + "0.08,8,abc,0,0,0,0,0,0,0,0,none,0,1,2,3,4\n", "bad.csv");
   EXPECT_NE(bad.find("bad.csv:3:"), std::string::npos) << bad;
   EXPECT_NE(bad.find("speed_radps"), std::string::npos) << bad;
 
   // Line numbers count blank lines too (line 4 here).
   const std::string blank =
-      parse_error(header + good + "\n0.08,8,1,0,0,0,0,0,0,0,0,melted,1,2,3,4\n", "blank.csv");
+      parse_error(header + good + "\n0.08,8,1,0,0,0,0,0,0,0,0,melted,0,1,2,3,4\n", "blank.csv");
   EXPECT_NE(blank.find("blank.csv:4:"), std::string::npos) << blank;
 
   // The offline header promises the 4 references: a line without them, or with a bad one.
   const std::string short_refs =
-      parse_error(header + good + "0.08,8,1,0,0,0,0,0,0,0,0,none,1,2\n", "refs.csv");
+      parse_error(header + good + "0.08,8,1,0,0,0,0,0,0,0,0,none,0,1,2\n", "refs.csv");
   EXPECT_NE(short_refs.find("refs.csv:3:"), std::string::npos) << short_refs;
   const std::string bad_ref =
-      parse_error(header + "0.04,8,1,0,0,0,0,0,0,0,0,none,1,x,3,4\n", "refs.csv");
+      parse_error(header + "0.04,8,1,0,0,0,0,0,0,0,0,none,0,1,x,3,4\n", "refs.csv");
   EXPECT_NE(bad_ref.find("refs.csv:2:"), std::string::npos) << bad_ref;
   const std::string no_refs = parse_error(header + "0.04,8,1,0,0,0,0,0,0,0,0,none\n", "refs.csv");
   EXPECT_NE(no_refs.find("refs.csv:2:"), std::string::npos) << no_refs;

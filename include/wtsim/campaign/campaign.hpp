@@ -111,6 +111,11 @@ struct RunRecord {
   double wall_s = 0.0;
   std::string telemetry;  // relative to the campaign's output directory
   std::optional<RealtimeRecord> realtime;
+  // The turbine file's published steady states (wind runs whose turbine has them), for the
+  // power-curve figures: JSON "published": null or {source, steady_states: [{wind_mps,
+  // rotor_rpm, pitch_deg, power_kw}]}.
+  std::string published_source;
+  std::vector<model::TurbineParams::PublishedState> published;
 };
 RunRecord make_record(const Run& r, const sim::Metrics& m, double wall_s);
 // Whether a real-time run's prediction error meets e's prediction_error_radps (true without

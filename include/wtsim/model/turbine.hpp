@@ -55,6 +55,16 @@ struct TurbineParams {
     std::string infile;
   };
   std::optional<Discon> discon;
+  // Steady states others have published for this turbine (published: {source, steady_states}),
+  // for the figures to draw beside the bench's: not used by the model.
+  struct PublishedState {
+    double wind_mps = 0.0;
+    double rotor_rpm = 0.0;
+    double pitch_deg = 0.0;
+    double power_kw = 0.0;  // electrical
+  };
+  std::string published_source;
+  std::vector<PublishedState> published;
   // The turbine has a controller: the built-in baseline, or a DISCON library.
   bool controlled() const noexcept {
     return discon.has_value() || generator.kind == GeneratorLaw::Kind::kBaseline;

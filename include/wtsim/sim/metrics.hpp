@@ -100,6 +100,17 @@ struct Tuning {
   std::optional<EstimateRecord> identification;
 };
 
+// The emulated turbine over the metrics window (runs on wind): the means of the hub wind, the
+// rotor speed (the bench's generator speed over the gearbox ratio), the blades' pitch and the
+// electrical power (efficiency x T_g w_g, T_g the turbine's: n_s times the bench's generator
+// torque). What a power curve plots.
+struct TurbineMeans {
+  double wind_mps = 0.0;
+  double rotor_rpm = 0.0;
+  double pitch_deg = 0.0;
+  double power_kw = 0.0;
+};
+
 struct Metrics {
   Outcome outcome = Outcome::kCompleted;
   bool stable() const noexcept { return outcome == Outcome::kCompleted; }
@@ -123,6 +134,8 @@ struct Metrics {
   std::optional<Deviations> deviations;
   // None for a configured design without an identification window (JSON "tuning": null).
   std::optional<Tuning> tuning;
+  // None without a turbine (torque_sine input) or without an evaluated cycle.
+  std::optional<TurbineMeans> turbine;
 };
 
 // Flat JSON, keys as documented for `wtsim simulate --json`: stable, outcome, diverged_at_s,
@@ -131,7 +144,8 @@ struct Metrics {
 // configured, used: {k0, lambda, inertia_kgm2, multiple}, redesigns, redesigned_at_s, estimate,
 // identification: null or {source, determined, refusal, reason, rows, rows_left_out, k0, lambda,
 // inertia_kgm2, viscous_friction_nms, lambda_half_width, inertia_half_width}}; a record without
-// reason, rows or rows_left_out, from before them, reads as "", 0 and 0).
+// reason, rows or rows_left_out, from before them, reads as "", 0 and 0), and turbine (null, or
+// {wind_mps, rotor_rpm, pitch_deg, power_kw}; absent in records before it).
 void to_json(nlohmann::json& j, const Metrics& m);
 // The inverse; throws nlohmann::json::exception on a missing key or a wrong type.
 void from_json(const nlohmann::json& j, Metrics& m);

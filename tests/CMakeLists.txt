@@ -192,6 +192,13 @@ set_tests_properties(e2e_drive_probe_vm PROPERTIES LABELS e2e TIMEOUT 900 COST 6
 add_test(NAME e2e_identify_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_identify_vm.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e_identify_vm PROPERTIES LABELS e2e TIMEOUT 900 COST 90)
+# NREL's 5-MW in region 3 on the real pair, its controller the project's DISCON test library
+# (copied into the VM): completes, pitches, and its call's time is in the summary and on the
+# operator page's status (check_turbine.py).
+add_test(NAME e2e_turbine_region3_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_turbine_vm.sh ${CMAKE_BINARY_DIR}
+                 $<TARGET_FILE:wtsim_discon_test>)
+set_tests_properties(e2e_turbine_region3_vm PROPERTIES LABELS e2e TIMEOUT 900 COST 60)
 # A YAML campaign on the real pair (wtsim campaign --realtime --emulator): three runs of 20 s,
 # stopped in the second and resumed without redoing the first, one tripping as expected, the
 # report's real-time table and prediction error; then config/campaigns/bench-acceptance.yaml

@@ -103,8 +103,11 @@ int run(const Options& o) {
   // The turbine's DISCON controller, when it has one: loaded here, started by core.reset.
   const std::unique_ptr<model::TurbineController> turbine_control =
       turbine ? discon::make_controller(s.turbine, "bench") : nullptr;
+  // Its per-cycle call timed, as the rest of the cycle is.
+  std::optional<apps::TimedController> timed_control;
+  if (turbine_control) timed_control.emplace(*turbine_control);
   control::ControllerCore core(s.controller, turbine ? &*turbine : nullptr, wind ? &*wind : nullptr,
-                               turbine_control.get());
+                               timed_control ? &*timed_control : nullptr);
   const sim::OperatingPoint op = sim::initial_operating_point(s);
   core.reset(0.0, op.speed_radps);
   // The drive motor is brought from wherever its shaft is to the start speed (the spin-up).
@@ -117,6 +120,7 @@ int run(const Options& o) {
   apps::LoggingTransport logged(socket, writer.frames());
   bench::ControllerNode node(core, master, logged, s.can.generator_mode);
   dsp::Histogram wake(1e-6, 40000), s2c(1e-6, 40000), compute(1e-6, 40000);  // s, to 40 ms
+  dsp::Histogram controller_call(1e-6, 40000);  // the DISCON call's, when there is one
   writer.on_tick([&sd] { sd.tick(); });  // systemd: READY=1, then WATCHDOG=1 while cycles advance
   // The identification window's records (and the taps' history before it), for the estimate
   // after the run: collected on the writer thread, never in the loop.
@@ -149,7 +153,8 @@ int run(const Options& o) {
         window.push_back(r.rec);
       }
       if (live) {
-        live->push({r.rec, r.wakeup_latency_us, r.sync_to_command_us, r.feedback_ok});
+        live->push({r.rec, r.wakeup_latency_us, r.sync_to_command_us, r.feedback_ok,
+                    r.controller_call_us});
       }
     });
   }
@@ -171,6 +176,7 @@ int run(const Options& o) {
       static_cast<std::int64_t>(std::llround(s.realtime.feedback_timeout_s * 1e9));
   auto clock = [] { return rt::monotonic_ns(); };
   std::uint64_t cycle = 0;
+  std::uint64_t controller_calls = 0;  // the timed controller's calls seen so far
   auto log_events = [&] {
     for (const canopen::MasterEvent& e : node.events()) {
       writer.events().try_push({apps::LogEvent::kCanopen, cycle,
@@ -254,6 +260,11 @@ int run(const Options& o) {
     r.wakeup_latency_us = static_cast<double>(latency) * 1e-3;
     r.sync_to_command_us = static_cast<double>(sent - woke) * 1e-3;
     r.compute_us = static_cast<double>(rt::monotonic_ns() - woke) * 1e-3;  // busy time
+    if (timed_control && timed_control->calls() > controller_calls) {
+      controller_calls = timed_control->calls();
+      controller_call.record(static_cast<double>(timed_control->last_ns()) * 1e-9);
+      r.controller_call_us = static_cast<double>(timed_control->last_ns()) * 1e-3;
+    }
     writer.telemetry().try_push(r);
     cycles_done.store(cycle + 1, std::memory_order_relaxed);
     live_status.publish_cycle(cycle + 1, timer.overruns(), core);
@@ -383,6 +394,9 @@ int run(const Options& o) {
   j["wakeup_latency_us"] = apps::histogram_json(wake, 1e6);
   j["sync_to_command_us"] = apps::histogram_json(s2c, 1e6);
   j["cycle_time_us"] = apps::histogram_json(compute, 1e6);
+  // The turbine's DISCON call, inside cycle_time_us (null without one).
+  j["turbine_controller_call_us"] =
+      timed_control ? apps::histogram_json(controller_call, 1e6) : nlohmann::json(nullptr);
   j["telemetry_dropped"] = writer.telemetry().dropped();
   j["bus_log_dropped"] = writer.frames() ? writer.frames()->dropped() : 0;
   j["log_events_dropped"] = writer.events().dropped();

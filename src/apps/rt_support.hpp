@@ -19,6 +19,7 @@
 #include "wtsim/control/controller_core.hpp"
 #include "wtsim/control/telemetry.hpp"
 #include "wtsim/dsp/histogram.hpp"
+#include "wtsim/model/turbine_controller.hpp"
 #include "wtsim/rt/realtime.hpp"
 #include "wtsim/rt/spsc_ring.hpp"
 
@@ -77,7 +78,37 @@ struct RtRecord {
   double wakeup_latency_us = 0.0;
   double sync_to_command_us = 0.0;
   double compute_us = 0.0;
+  double controller_call_us = -1.0;  // the turbine's DISCON call (TimedController); < 0: none
   bool feedback_ok = false;
+};
+
+// The turbine's external controller (a DISCON library), its per-cycle call timed on the
+// monotonic clock: the harness's, so that the core stays free of clocks. Real-time safe (two
+// clock reads around the call).
+class TimedController final : public model::TurbineController {
+ public:
+  explicit TimedController(model::TurbineController& inner) : inner_(inner) {}
+  bool start(const model::ControllerInputs& in, model::ControllerDemands& out) override {
+    return inner_.start(in, out);
+  }
+  bool step(const model::ControllerInputs& in, model::ControllerDemands& out) noexcept override {
+    const std::int64_t from = rt::monotonic_ns();
+    const bool ok = inner_.step(in, out);
+    last_ns_ = rt::monotonic_ns() - from;
+    ++calls_;
+    return ok;
+  }
+  std::string_view message() const noexcept override { return inner_.message(); }
+  std::string_view name() const noexcept override { return inner_.name(); }
+  bool restartable() const noexcept override { return inner_.restartable(); }
+  // The last step()'s duration, and how many there were.
+  std::int64_t last_ns() const noexcept { return last_ns_; }
+  std::uint64_t calls() const noexcept { return calls_; }
+
+ private:
+  model::TurbineController& inner_;
+  std::int64_t last_ns_ = 0;
+  std::uint64_t calls_ = 0;
 };
 
 class BackgroundWriter {

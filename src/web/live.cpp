@@ -193,6 +193,7 @@ void LiveFeed::push(const LiveSample& x) {
     s2c_.record(x.sync_to_command_us * 1e-6);
     add_bin(wake_bins_, x.wakeup_latency_us);
     add_bin(s2c_bins_, x.sync_to_command_us);
+    if (x.controller_call_us >= 0.0) controller_call_.record(x.controller_call_us * 1e-6);
     if (x.rec.fault != control::FaultCause::kNone &&
         x.rec.fault != control::FaultCause::kStopRequested &&
         first_fault_ == control::FaultCause::kNone) {
@@ -294,9 +295,12 @@ nlohmann::json LiveFeed::status() const {
                       {"wakeup", wake_bins_[i]},
                       {"sync_to_command", s2c_bins_[i]}});
     }
-    j["latency"] = {{"wakeup_us", percentiles(wake_)},
-                    {"sync_to_command_us", percentiles(s2c_)},
-                    {"bins", bins}};
+    j["latency"] = {
+        {"wakeup_us", percentiles(wake_)},
+        {"sync_to_command_us", percentiles(s2c_)},
+        {"controller_call_us",
+         controller_call_.count() > 0 ? percentiles(controller_call_) : nlohmann::json(nullptr)},
+        {"bins", bins}};
     fault = first_fault_;
     fault_at = first_fault_at_s_;
     j["closed"] = closed_;

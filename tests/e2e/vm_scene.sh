@@ -3,6 +3,7 @@
 # (busybox sh) inside vcan-setup/vm-run and leaves, for the runner's host-side steps, root (the
 # repository), build (BUILD_DIR) and out (DIR, or a temporary directory removed on exit) set. With
 # --kernel rt, uname -v must say PREEMPT_RT. VM_SCENE_TIMEOUT: vm-run's --timeout in seconds (600).
+# VM_SCENE_FILES: paths (space-separated) for vm-run --file (in the VM as /wtsim/files/NAME).
 vm_scene() {
   local scene=$1 usage
   usage="usage: $(basename "$0") BUILD_DIR [--kernel stock|rt] [--out DIR]"
@@ -26,7 +27,9 @@ vm_scene() {
     out=$(mktemp -d /tmp/wtsim-vm-scene.XXXXXX)
     trap 'rm -rf "$out"' EXIT
   fi
-  "$root/vcan-setup/vm-run" --kernel "$kernel" --build "$build/src" --timeout "${VM_SCENE_TIMEOUT:-600}" --out "$out" -- \
+  local files=() f
+  for f in ${VM_SCENE_FILES:-}; do files+=(--file "$f"); done
+  "$root/vcan-setup/vm-run" --kernel "$kernel" --build "$build/src" --timeout "${VM_SCENE_TIMEOUT:-600}" --out "$out" ${files[@]+"${files[@]}"} -- \
     "uname -v > \$WTSIM_OUT/uname; $(cat "$root/tests/e2e/$scene")"
   echo "kernel: $(cat "$out/uname")"
   if [ "$kernel" = rt ] && ! grep -q PREEMPT_RT "$out/uname"; then

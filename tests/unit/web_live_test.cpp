@@ -354,6 +354,23 @@ TEST(WebLiveFeed, NoDeviationsBeforeTheMetricsWindow) {
 
 // --- LiveFeed's status -------------------------------------------------------------------------
 
+// The turbine's DISCON call, timed by the harness: its percentiles beside the latencies, over the
+// cycles that timed one (< 0: none).
+TEST(WebLiveFeed, StatusGivesTheTurbineControllersCallTime) {
+  const config::Scenario s = sine_scenario();
+  LiveFeed feed(s, nullptr, nullptr, nullptr, 2.0);
+  for (std::uint64_t k = 1; k <= 100; ++k) {
+    LiveSample x = sample_at(k, s.controller.design.period_s);
+    x.controller_call_us = k <= 80 ? 2.0 * static_cast<double>(k) : -1.0;  // 2 .. 160 µs
+    feed.push(x);
+  }
+  const json c = feed.status()["latency"]["controller_call_us"];
+  ASSERT_TRUE(c.is_object()) << c;
+  EXPECT_EQ(c["count"], 80);
+  EXPECT_NEAR(c["p50"].get<double>(), 80.0, 1.0 + 1e-6);
+  EXPECT_NEAR(c["max"].get<double>(), 160.0, 1e-6);
+}
+
 TEST(WebLiveFeed, StatusCountsTheCyclesTheHeldFeedbackAndTheLatencies) {
   const config::Scenario s = sine_scenario();
   const double period = s.controller.design.period_s;
@@ -399,6 +416,7 @@ TEST(WebLiveFeed, StatusCountsTheCyclesTheHeldFeedbackAndTheLatencies) {
   EXPECT_EQ(lat["sync_to_command_us"]["count"], 100);
   EXPECT_NEAR(lat["sync_to_command_us"]["p99"].get<double>(), 1990.0, 1.0 + 1e-6);
   EXPECT_NEAR(lat["sync_to_command_us"]["max"].get<double>(), 2000.0, 1e-6);
+  EXPECT_TRUE(lat["controller_call_us"].is_null());  // no turbine controller timed
 
   // The page's bins, edges kLatencyEdgesUs: 1..9 | 10..19 | 20..49 | 50..99 | 100 for the wake-up,
   // 1010..1990 below 2000 and 2000 below 5000 for the sync to command.

@@ -69,6 +69,7 @@ struct LiveSample {
   double wakeup_latency_us = 0.0;
   double sync_to_command_us = 0.0;
   bool feedback_ok = true;
+  double controller_call_us = -1.0;  // the turbine's DISCON call; < 0: none this cycle
 };
 
 // A cycle beside the real turbine (none: no references, e.g. a recorded run without them).
@@ -125,7 +126,8 @@ class LiveFeed {
 
   // {"mode": "live", "state", "time_s", "cycles", "overruns", "feedback_missing", "fault": null
   // or {"cause", "at_s"}, "master_phase", "nodes": [{"node", "drive_state"}], "latency":
-  // {"wakeup_us": {p50, p99, max, count}, "sync_to_command_us": {...}, "bins": [{"to_us",
+  // {"wakeup_us": {p50, p99, max, count}, "sync_to_command_us": {...}, "controller_call_us":
+  // {...} or null (the turbine's DISCON call, when the samples time it), "bins": [{"to_us",
   // "wakeup", "sync_to_command"}]}, "deviations": RunningDeviations, "scenario": {...},
   // "history_s"}.
   nlohmann::json status() const;
@@ -151,6 +153,7 @@ class LiveFeed {
   std::uint64_t received_ = 0, feedback_missing_ = 0;
   double time_s_ = 0.0;
   dsp::Histogram wake_{1e-6, 40000}, s2c_{1e-6, 40000};  // s, to 40 ms
+  dsp::Histogram controller_call_{1e-6, 40000};          // the DISCON call's, when timed
   std::array<std::uint64_t, kLatencyEdgesUs.size()> wake_bins_{}, s2c_bins_{};
   control::FaultCause first_fault_ = control::FaultCause::kNone;
   double first_fault_at_s_ = -1.0;

@@ -37,20 +37,22 @@ run() {  # name args...
   "$build/src/wtsim" simulate "$root/config/scenarios/nrel-5mw.yaml" --set turbine="$work/turbine.yaml" \
     --out "$work/$name" "$@" >"$work/$name.log" 2>&1 || { cat "$work/$name.log"; echo "FAIL: $name: wtsim simulate"; fail=1; return 1; }
 }
-for point in "8 9.00 1681 0.04" "14 12.1 5000 0.015" "25 12.1 5000 0.015"; do
+for point in "8 9.00 1681 0.04 0.0" "14 12.1 5000 0.015 8.13" "25 12.1 5000 0.015 23.05"; do
   set -- $point
   run "steady$1" --set wind.type=constant --set wind.mean_mps="$1" --set duration_s=200 || continue
-  python3 - "$work/steady$1/telemetry.csv" "$1" "$2" "$3" "$4" <<'PY' || fail=1
+  python3 - "$work/steady$1/telemetry.csv" "$1" "$2" "$3" "$4" "$5" <<'PY' || fail=1
 import csv, math, sys
-path, wind, rpm_want, kw_want, tol = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
+path, wind, rpm_want, kw_want, tol, pitch_ref = (sys.argv[1], float(sys.argv[2]), float(sys.argv[3]),
+                                                 float(sys.argv[4]), float(sys.argv[5]), float(sys.argv[6]))
 rows = list(csv.DictReader(open(path)))[-250:]  # the last 10 s
 w = sum(float(r["speed_radps"]) for r in rows) / len(rows)
 rpm = w / 97.0 * 60.0 / (2.0 * math.pi)
 kw = sum(0.944 * float(r["generator_torque_nm"]) * 500.0 * float(r["speed_radps"]) for r in rows) / len(rows) / 1000.0
+pitch = sum(float(r["pitch_deg"]) for r in rows) / len(rows)  # reported, not held: ROSCO's own tuning
 ok_rpm = abs(rpm - rpm_want) <= 0.02 * rpm_want
 ok_kw = abs(kw - kw_want) <= tol * kw_want
 print(f"{'ok  ' if ok_rpm and ok_kw else 'FAIL'} ROSCO at {wind:g} m/s: rotor {rpm:.3f} rpm (OpenFAST, baseline: {rpm_want}), "
-      f"power {kw:.1f} kW ({kw_want:g}, within {100 * tol:g} %)")
+      f"power {kw:.1f} kW ({kw_want:g}, within {100 * tol:g} %), pitch {pitch:.2f} deg ({pitch_ref:g})")
 sys.exit(0 if ok_rpm and ok_kw else 1)
 PY
 done

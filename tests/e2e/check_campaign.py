@@ -17,13 +17,8 @@ import json
 import sys
 from pathlib import Path
 
-failures = []
+from checks import check, finish
 
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
 
 
 def main(out):
@@ -74,11 +69,7 @@ def main(out):
     for g in ("suppressor", "frozen-sensor"):
         check((c / "figures" / f"{g}_prediction.png").exists(),
               f"figures/{g}_prediction.png: the runs beside their prediction")
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        return 1
-    print("all real-time campaign checks passed")
-    return 0
+    return finish("real-time campaign")
 
 
 def acceptance(out):

@@ -11,26 +11,13 @@
   scene 2: compensation.design identified: one redesign, at the window's end (10 s, or up to
            18 s when late cycles left it short of rows), to k0 = 3; the run completed.
 Prints the figures. Exit 1 on the first failure."""
-import json
 import sys
 from pathlib import Path
 
+from checks import check, finish, load
+
 PLANT = {"k0": 3, "lambda": 0.7, "inertia_kgm2": 0.80}
-failures = []
 
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
-
-
-def load(p):
-    try:
-        return json.loads(Path(p).read_text())
-    except (OSError, ValueError) as e:
-        check(False, f"{p}: readable JSON ({e})")
-        return None
 
 
 def main(out):
@@ -112,11 +99,7 @@ def main(out):
         check(used.get("k0") == PLANT["k0"], f"scene 2: the design used has k0 = {PLANT['k0']}")
         check(abs(used.get("lambda", 9) - PLANT["lambda"]) <= 0.05,
               "scene 2: the design used has lambda within 0.05 of the plant's")
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        return 1
-    print("all identification checks passed")
-    return 0
+    return finish("identification")
 
 
 if __name__ == "__main__":

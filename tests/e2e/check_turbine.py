@@ -9,25 +9,12 @@ DISCON test library on the real pair, 40 s.
     cycle's time) and on the operator page's status (latency.controller_call_us).
 Prints the figures. Exit 1 on the first failure."""
 import csv
-import json
 import sys
 from pathlib import Path
 
-failures = []
+from checks import check, finish, load
 
 
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
-
-
-def load(p):
-    try:
-        return json.loads(Path(p).read_text())
-    except (OSError, ValueError) as e:
-        check(False, f"{p}: readable JSON ({e})")
-        return {}
 
 
 def main(out):
@@ -35,7 +22,7 @@ def main(out):
     for prog in ("controller", "emulator"):
         rc = (out / f"{prog}.rc").read_text().strip() if (out / f"{prog}.rc").exists() else "?"
         check(rc == "0", f"wtsim-{prog} exited 0 (got {rc})")
-    s = load(out / "controller.json")
+    s = load(out / "controller.json") or {}
     check(s.get("stopped_by") == "duration", f"stopped by its duration ({s.get('stopped_by')})")
     check(s.get("fault") is None, f"no fault ({s.get('fault')})")
     call = s.get("turbine_controller_call_us") or {}
@@ -60,16 +47,12 @@ def main(out):
         check(pitch > 5.0, f"region 3: the blades pitched (mean {pitch:.2f} deg > 5)")
         check(top < 200.0, f"the speed held ({top:.1f} rad/s, the trip at 220)")
         check(all(r["fault"] == "none" for r in rows), "no fault in the telemetry")
-    st = load(out / "status.json")
+    st = load(out / "status.json") or {}
     lat = (st.get("latency") or {}).get("controller_call_us")
     print(f"     operator page at t = {st.get('time_s')} s: controller_call_us {lat}")
     check(isinstance(lat, dict) and lat.get("count", 0) > 0,
           "the operator page's status gives the DISCON call's time")
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        return 1
-    print("all turbine checks passed")
-    return 0
+    return finish("turbine")
 
 
 if __name__ == "__main__":

@@ -626,6 +626,13 @@ TEST(SelfTuningLoop, IdentifiedSaysWhyWhenTooManyCyclesAreMissed) {
             "0, held feedback 0, late 12)");
 }
 
+// The slots from, from + step, ... below to: the overruns of a loaded run.
+std::vector<std::size_t> every(std::size_t from, std::size_t step, std::size_t to) {
+  std::vector<std::size_t> v;
+  for (std::size_t k = from; k < to; k += step) v.push_back(k);
+  return v;
+}
+
 // The same loaded loop with an extendable window (max_duration_s 20 s): instead of refusing at
 // 10 s with 180 rows, the window goes on until the estimate has its 200. Counted by hand (k0 = 3,
 // as above): every 20 slots add 15 rows, a skipped slot s costing the rows of s - 1 (late) and s
@@ -635,8 +642,7 @@ TEST(SelfTuningLoop, IdentifiedSaysWhyWhenTooManyCyclesAreMissed) {
 TEST(SelfTuningLoop, AnExtendableWindowGoesOnUntilItHasItsRows) {
   ControllerConfig c = loop_config(DesignMode::kIdentified, 2.0, 0.0, 10.0);
   c.excitation.max_duration_s = 20.0;
-  std::vector<std::size_t> skip;
-  for (std::size_t k = 15; k < 600; k += 20) skip.push_back(k);
+  const std::vector<std::size_t> skip = every(15, 20, 600);
   const LoadedLoop run = run_loaded(c, 600, skip, {}, 0.0);
   const SelfTuningStats& st = run.stats;
   ASSERT_TRUE(st.identification_done);
@@ -661,8 +667,7 @@ TEST(SelfTuningLoop, AnExtendableWindowGoesOnUntilItHasItsRows) {
 TEST(SelfTuningLoop, AnExtendableWindowClosesAtItsLatestEnd) {
   ControllerConfig c = loop_config(DesignMode::kIdentified, 2.0, 0.0, 10.0);
   c.excitation.max_duration_s = 12.0;
-  std::vector<std::size_t> skip;
-  for (std::size_t k = 5; k < 400; k += 8) skip.push_back(k);
+  const std::vector<std::size_t> skip = every(5, 8, 400);
   const LoadedLoop run = run_loaded(c, 400, skip, {}, 0.0);
   const SelfTuningStats& st = run.stats;
   ASSERT_TRUE(st.identification_done);
@@ -679,8 +684,7 @@ TEST(SelfTuningLoop, AnExtendableWindowClosesAtItsLatestEnd) {
 TEST(SelfTuningLoop, ConfiguredExtendsItsWindowToo) {
   ControllerConfig c = loop_config(DesignMode::kConfigured, 2.0, 0.0, 10.0);
   c.excitation.max_duration_s = 20.0;
-  std::vector<std::size_t> skip;
-  for (std::size_t k = 15; k < 600; k += 20) skip.push_back(k);
+  const std::vector<std::size_t> skip = every(15, 20, 600);
   const LoadedLoop run = run_loaded(c, 600, skip, {}, 0.0);
   EXPECT_NEAR(run.stats.window_end_s, 276 * kPeriod, 1e-9);
   EXPECT_EQ(run.stats.redesigns, 0u);

@@ -65,9 +65,9 @@ int run_simulate(const SimulateOptions& o) {
     } else {
       std::snprintf(how, sizeof how, "completed within the protective limits");
     }
-    std::printf("%s: strategy %s, M = %g, %d cycles, %s\n", o.scenario.c_str(),
+    std::printf("%s: strategy %s, M = %g, preview %s, %d cycles, %s\n", o.scenario.c_str(),
                 std::string(control::to_string(s.controller.strategy)).c_str(),
-                s.controller.design.multiple, m.cycles, how);
+                s.controller.design.multiple, m.preview.c_str(), m.cycles, how);
     if (r.spin_up) {
       const canopen::SpeedReport& u = *r.spin_up;
       std::printf(
@@ -91,6 +91,9 @@ int run_simulate(const SimulateOptions& o) {
         v.acc_dev_rms, rel(v.acc_dev_rms_rel), v.acc_dev_rms_raw, rel(v.acc_dev_rms_rel_raw));
     std::printf("  speed deviation RMS         %.6g rad/s; raw %.6g\n", v.speed_dev_rms_radps,
                 v.speed_dev_rms_radps_raw);
+    std::printf("  held against the %s reference (%s)\n", m.reference.c_str(),
+                m.reference == "raw" ? "the undelayed turbine: preview"
+                                     : "the turbine delayed by the command delay");
     std::printf("  HF speed fluctuation RMS    %.6g rad/s (reference %.6g)\n",
                 v.hf_speed_fluct_rms_radps, v.ref_hf_speed_fluct_rms_radps);
   }

@@ -326,6 +326,10 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     tu.switch_ramp_s = t->number("switch_ramp_s", Range{0.0, 600.0}, tu.switch_ramp_s);
     t->finish();
   }
+  // The preview over the command delay (ControllerConfig::Preview), checked below against the
+  // input, the turbine and the wind.
+  cc.preview = *control::parse_preview(
+      comp.choice("preview", {"none", "wind"}, std::string(control::to_string(cc.preview))));
   comp.finish();
 
   const MapReader input = doc.map("input");
@@ -390,6 +394,22 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
     s.wind = read_wind(*w, s.duration_s);
   } else if (!sine) {
     doc.fail("wind", "a mapping (required with input.type wind)");
+  }
+  if (cc.preview == control::ControllerConfig::Preview::kWind) {
+    if (sine) {
+      comp.fail("preview", "none with input.type torque_sine (preview: wind reads the wind ahead)");
+    }
+    if (s.turbine.controlled()) {
+      comp.fail("preview",
+                "none with a turbine that has its own controller (a baseline generator law or a "
+                "DISCON library): preview: wind does not predict the pitch loop over the command "
+                "delay");
+    }
+    if (!model::known_ahead(s.wind.kind)) {
+      comp.fail("preview",
+                "none with a wind that is not known ahead (preview: wind reads it over "
+                "the command delay before it happens)");
+    }
   }
 
   // The identification's excitation, added to the compensated command in its window.

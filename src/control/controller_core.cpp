@@ -9,6 +9,16 @@
 
 namespace wtsim::control {
 
+std::string_view to_string(ControllerConfig::Preview p) {
+  return p == ControllerConfig::Preview::kWind ? "wind" : "none";
+}
+
+std::optional<ControllerConfig::Preview> parse_preview(std::string_view name) {
+  if (name == "none") return ControllerConfig::Preview::kNone;
+  if (name == "wind") return ControllerConfig::Preview::kWind;
+  return std::nullopt;
+}
+
 ControllerCore::ControllerCore(const ControllerConfig& c, const model::Turbine* turbine,
                                const model::Wind* wind, model::TurbineController* external)
     : c_(c),
@@ -25,6 +35,57 @@ ControllerCore::ControllerCore(const ControllerConfig& c, const model::Turbine* 
       (external != nullptr || turbine->params().controlled())) {
     control_.emplace(*turbine, external);
   }
+  if (c.preview == ControllerConfig::Preview::kWind) {
+    if (c.input != ControllerConfig::Input::kWind) {
+      throw std::invalid_argument("compensation.preview: wind needs input.type wind");
+    }
+    if (control_) {
+      throw std::invalid_argument(
+          "compensation.preview: wind needs a turbine without its own controller (the pitch "
+          "loop's response over the command delay is not predicted)");
+    }
+  }
+}
+
+void ControllerCore::fill_in_flight(double u) noexcept {
+  sent_.fill(u);
+  sent_next_ = 0;
+}
+
+void ControllerCore::push_in_flight(double u) noexcept {
+  sent_[sent_next_] = u;
+  sent_next_ = (sent_next_ + 1) % kInFlight;
+}
+
+ControllerCore::PreviewResult ControllerCore::preview(
+    double t, double speed_radps, const double* measured_generator_nm) const noexcept {
+  const model::CompensationDesign& d = strategy_.design();
+  const double period = d.period_s;
+  const auto k0 = static_cast<std::size_t>(d.delay_cycles);
+  const double lambda = d.delay_fraction;
+  PreviewResult r;
+  r.start_s = t + d.delay_s();
+  // eq. 5 over [t_k, t_k + tau]: u_{k-k0-1} for lambda0 T, then u_{k-k0} ... u_{k-1}, T each.
+  double impulse = lambda * in_flight(k0);  // u_{k-k0-1}
+  for (std::size_t age = 0; age < k0; ++age) impulse += in_flight(age);
+  const double inv_js = 1.0 / d.shaft_inertia_kgm2;
+  r.speed_start_radps = speed_radps + period * inv_js * impulse;
+  r.accel_radps2 = in_flight(0) * inv_js;
+  // 3-point Gauss-Legendre on [0, T]: nodes T/2 (1 + x_i), weights w_i/2.
+  static constexpr double kX = 0.7745966692414834;  // sqrt(3/5)
+  static constexpr std::array<double, 3> kNodes{-kX, 0.0, kX};
+  static constexpr std::array<double, 3> kWeights{5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0};
+  for (std::size_t i = 0; i < kNodes.size(); ++i) {
+    const double s = 0.5 * period * (1.0 + kNodes[i]);
+    const double ts = r.start_s + s;
+    const double w = r.speed_start_radps + s * r.accel_radps2;
+    r.aero_torque_nm += kWeights[i] * turbine_->aero_torque_bench(wind_->speed(ts), w);
+    r.generator_torque_nm +=
+        kWeights[i] * (measured_generator_nm != nullptr ? *measured_generator_nm
+                                                        : turbine_->generator_torque_bench(w, ts));
+  }
+  r.delta_torque_nm = r.aero_torque_nm - r.generator_torque_nm;
+  return r;
 }
 
 double ControllerCore::delta_torque(double t, double speed_radps) const noexcept {
@@ -56,6 +117,7 @@ void ControllerCore::reset(double t0, double speed0) noexcept {
   strategy_.reset(dt, speed0);
   protection_.reset(speed0);
   last_u_ = strategy_.steady_state(dt).command_nm;
+  fill_in_flight(last_u_);  // the plant has held the steady state's command
   offset_ = offset_step_ = 0.0;
   timing_count_ = timing_next_ = 0;
   late_ = false;
@@ -82,6 +144,7 @@ bool ControllerCore::reset_fault(double t) noexcept {
   const double dt = delta_torque(t, w);
   strategy_.reset(dt, w);
   last_u_ = strategy_.steady_state(dt).command_nm;
+  fill_in_flight(last_u_);
   offset_ = offset_step_ = 0.0;
   reset_pending_ = true;
   return true;
@@ -116,6 +179,13 @@ model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh,
       rec.aero_torque_nm = turbine_->aero_torque_bench(rec.wind_mps, w, rec.pitch_deg);
       generator = c_.generator_measured ? good.generator_torque_nm
                                         : turbine_->bench_torque(control_->torque_demand_nm());
+    } else if (c_.preview == ControllerConfig::Preview::kWind) {
+      // Delta T over the interval in which this cycle's command acts (preview()).
+      rec.pitch_deg = turbine_->params().pitch_deg;
+      const PreviewResult p =
+          preview(t, w, c_.generator_measured ? &good.generator_torque_nm : nullptr);
+      rec.aero_torque_nm = p.aero_torque_nm;
+      generator = p.generator_torque_nm;
     } else {
       rec.pitch_deg = turbine_->params().pitch_deg;
       rec.aero_torque_nm = turbine_->aero_torque_bench(rec.wind_mps, w);
@@ -169,6 +239,10 @@ model::CommandMsg ControllerCore::step(const model::FeedbackMsg& fb, bool fresh,
   rec.drive_torque_nm = cmd.drive_torque_nm;
   rec.generator_torque_nm = cmd.generator_torque_nm;
   rec.command_nm = cmd.drive_torque_nm - cmd.generator_torque_nm;
+  // The net torque the shaft will see from this command: with the generator's own controller,
+  // the drive's against the generator torque it reported (the one the drive's was set against).
+  push_in_flight(c_.generator_measured ? cmd.drive_torque_nm - good.generator_torque_nm
+                                       : rec.command_nm);
   tuning_.observe(cycle_sample(rec));
   if (reset_pending_) {
     cmd.control |= model::kControlResetFault;

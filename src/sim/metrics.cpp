@@ -201,6 +201,8 @@ void to_json(json& j, const Metrics& m) {
   j["stop_reason"] = or_null(stopped, m.stop_reason);
   j["fault"] = or_null(faulted, std::string(control::to_string(m.fault)));
   j["fault_at_s"] = or_null(faulted, m.fault_at_s);
+  j["preview"] = m.preview;
+  j["reference"] = m.reference;
   j["cycles"] = m.cycles;
   j["evaluated_cycles"] = m.evaluated_cycles;
   json& c = j["counters"] = json::object();
@@ -261,6 +263,8 @@ void from_json(const json& j, Metrics& m) {
     m.fault = *cause;
     m.fault_at_s = j.at("fault_at_s").get<double>();
   }
+  if (j.contains("preview")) m.preview = j.at("preview").get<std::string>();  // absent before it
+  if (j.contains("reference")) m.reference = j.at("reference").get<std::string>();
   m.cycles = j.at("cycles").get<int>();
   m.evaluated_cycles = j.at("evaluated_cycles").get<int>();
   const json& c = j.at("counters");

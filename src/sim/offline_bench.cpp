@@ -348,6 +348,9 @@ Metrics deviation_metrics(const BenchConfig& s, const Telemetry& tel, Metrics ba
                         &tel.ref_aligned_speed,
                         &tel.ref_aligned_accel};
   Metrics m = compute_metrics(in, std::move(base));
+  const bool preview = s.controller.preview == control::ControllerConfig::Preview::kWind;
+  m.preview = std::string(control::to_string(s.controller.preview));
+  m.reference = preview ? "raw" : "aligned";  // what the run is to be held against
   const std::size_t from = in.settle_samples;
   if (s.controller.input == control::ControllerConfig::Input::kWind && from < tel.records.size()) {
     const model::TurbineParams& p = s.turbine;

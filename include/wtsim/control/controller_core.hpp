@@ -16,8 +16,9 @@
 
 #include <array>
 #include <cstddef>
-
 #include <optional>
+#include <string_view>
+
 #include "wtsim/control/excitation.hpp"
 #include "wtsim/control/protection.hpp"
 #include "wtsim/control/self_tuning.hpp"
@@ -48,7 +49,18 @@ struct ControllerConfig {
   // is chosen (compensation.design).
   ExcitationConfig excitation;
   SelfTuningConfig tuning;
+  // compensation.preview. kNone: Delta T_k at t_k and the measured speed (the bench then follows
+  // the turbine delayed by the command delay tau = (k0 + lambda0) T). kWind: Delta T_k over the
+  // interval in which u_k acts, [t_k + tau, t_k + tau + T], from the wind read ahead and the
+  // bench speed predicted there by the plant model (ControllerCore::preview): the bench then
+  // follows the undelayed turbine. The wind input only, a turbine without its own controller.
+  enum class Preview { kNone, kWind };
+  Preview preview = Preview::kNone;
 };
+
+// "none", "wind"; nullopt otherwise.
+std::optional<ControllerConfig::Preview> parse_preview(std::string_view name);
+std::string_view to_string(ControllerConfig::Preview p);
 
 // Record flags.
 inline constexpr std::uint8_t kRecordFeedbackHeld = 0x01;  // no good feedback: last one held
@@ -58,7 +70,9 @@ inline constexpr std::uint8_t kRecordExcited = 0x08;       // the excitation's w
 inline constexpr std::uint8_t kRecordRedesigned = 0x10;    // the loop was redesigned this cycle
 inline constexpr std::uint8_t kRecordLate = 0x20;          // sampled off its time (cycle_timing)
 
-// One cycle's telemetry, the same columns offline and in real time.
+// One cycle's telemetry, the same columns offline and in real time. With preview (kWind) the
+// aerodynamic, generator and unbalanced torques are those over the interval in which the cycle's
+// command acts (ControllerCore::preview), the wind and the speed those at t_k.
 struct ControlRecord {
   double time_s = 0.0;
   double wind_mps = 0.0;
@@ -89,6 +103,35 @@ class ControllerCore {
   const model::TurbineControl* turbine_control() const noexcept {
     return control_ ? &*control_ : nullptr;
   }
+  // The preview of cycle k (ControllerConfig::Preview::kWind), with the design in effect
+  // (strategy().design(): T, J_s, k0, lambda0). The command u_k acts over
+  // [t_k + tau, t_k + tau + T], tau = (k0 + lambda0) T. The bench speed there, by eq. 5 in
+  // continuous time (the hold's), from the measured omega_k and the net commands in flight:
+  //   omega(t_k + tau) = omega_k + (T/J_s) (lambda0 u_{k-k0-1} + u_{k-k0} + ... + u_{k-1})
+  //   omega(t_k + tau + s) = omega(t_k + tau) + s u_{k-1}/J_s,   0 <= s <= T
+  // (u_k not known yet: its predecessor's slope). Delta T is the mean over the interval, as the
+  // hold will average it, by 3-point Gauss-Legendre quadrature of
+  //   T_a(v(t), omega(t)) - T_g(omega(t), t)
+  // with v read ahead from the wind model, T_g the generator law (commanded) or, measured, the
+  // last measured torque held (measured_generator_nm). The design has no friction term.
+  // Real-time safe.
+  struct PreviewResult {
+    double start_s = 0.0;              // t_k + tau
+    double speed_start_radps = 0.0;    // omega(t_k + tau)
+    double accel_radps2 = 0.0;         // the predicted slope over the interval
+    double aero_torque_nm = 0.0;       // mean T_a over the interval
+    double generator_torque_nm = 0.0;  // mean T_g over the interval
+    double delta_torque_nm = 0.0;      // their difference: what the strategy gets
+  };
+  PreviewResult preview(double t, double speed_radps,
+                        const double* measured_generator_nm = nullptr) const noexcept;
+  // The net commands in flight (the last kInFlight sent, newest first: in_flight(0) = u_{k-1}
+  // before step k). Ahead of the first step after reset: the steady state's.
+  static constexpr std::size_t kInFlight = static_cast<std::size_t>(model::kMaxDelayCycles) + 2;
+  double in_flight(std::size_t age) const noexcept {
+    return sent_[(sent_next_ + kInFlight - 1 - age) % kInFlight];
+  }
+
   // Real-time safe. Starts at the operating point (t0, omega0) in the steady state of the
   // compensated loop under Delta T(t0, omega0) (Strategy::reset) with the run's first design
   // (the configured one, or the identification window's: SelfTuning::initial),
@@ -151,6 +194,10 @@ class ControllerCore {
   double offset_ = 0.0;  // the bumpless transfer's, ramping to zero
   double offset_step_ = 0.0;
   bool reset_pending_ = false;
+  std::array<double, kInFlight> sent_{};  // the net commands sent, a ring (preview)
+  std::size_t sent_next_ = 0;
+  void fill_in_flight(double u) noexcept;
+  void push_in_flight(double u) noexcept;
   std::array<double, kTimingWindow> timing_{};  // cycle_timing's last, a ring
   std::size_t timing_count_ = 0, timing_next_ = 0;
   bool late_ = false;  // this cycle's

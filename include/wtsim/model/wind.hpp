@@ -33,6 +33,24 @@ struct WindConfig {
   std::string file;
 };
 
+// The wind of this kind is known ahead: speed(t) may be read at a time after the present one,
+// as compensation.preview: wind does. True for every kind here: each is a closed form or a series
+// built (or read) for the whole run before it starts (Wind::build); a live measured wind would
+// not be. Past the end of a file's series speed() holds its last value.
+constexpr bool known_ahead(WindConfig::Kind kind) noexcept {
+  switch (kind) {  // every kind named: a new one must say
+    case WindConfig::Kind::kConstant:
+    case WindConfig::Kind::kStep:
+    case WindConfig::Kind::kRamp:
+    case WindConfig::Kind::kSine:
+    case WindConfig::Kind::kKaimal:
+    case WindConfig::Kind::kOpenFast:
+    case WindConfig::Kind::kCsv:
+      return true;
+  }
+  return false;
+}
+
 class Wind {
  public:
   // Throws std::runtime_error (naming file and line for files) on bad input, and when a file

@@ -127,6 +127,11 @@ struct Metrics {
   std::uint64_t frames_corrupted = 0;  // injected
   std::uint64_t commands_refused = 0;  // cycles a drive limited the torque (bit 11)
   std::uint64_t watchdog_trips = 0;    // the drive's
+  // The run's compensation.preview ("none", "wind") and the reference its deviations are to be
+  // held against: "aligned" without preview (the suppressor's promise is the turbine delayed by
+  // the command delay, eq. 9), "raw" with it (the undelayed turbine). Both sets are computed.
+  std::string preview = "none";
+  std::string reference = "aligned";
   int cycles = 0;
   int evaluated_cycles = 0;  // after the settling time: those the deviations are taken over
   // None when no cycle was evaluated (the run stopped before its metrics window): such a run has
@@ -139,7 +144,8 @@ struct Metrics {
 };
 
 // Flat JSON, keys as documented for `wtsim simulate --json`: stable, outcome, diverged_at_s,
-// stop_reason, fault, fault_at_s (null when not applicable), cycles, evaluated_cycles, counters
+// stop_reason, fault, fault_at_s (null when not applicable), preview, reference (absent in
+// records before them: "none", "aligned"), cycles, evaluated_cycles, counters
 // {...}, every Deviations field (null when there are none), and tuning (null, or {mode,
 // configured, used: {k0, lambda, inertia_kgm2, multiple}, redesigns, redesigned_at_s, estimate,
 // identification: null or {source, determined, refusal, reason, rows, rows_left_out, k0, lambda,

@@ -57,6 +57,7 @@ add_executable(wtsim_unit_tests
   unit/recursive_identify_test.cpp
   unit/excitation_test.cpp
   unit/self_tuning_test.cpp
+  unit/preview_test.cpp
   unit/canopen_candump_test.cpp
   unit/canopen_receive_ids_test.cpp
   unit/telemetry_samples_test.cpp

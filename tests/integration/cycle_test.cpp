@@ -7,6 +7,7 @@
 
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "../support/alloc_counter.hpp"
 #include "common.hpp"
@@ -160,11 +161,42 @@ TEST(ControllerCycle, AllocatesNothingWhileSelfTuning) {
   }
 }
 
+// The same with compensation.preview: wind (the in-flight ring, the wind read ahead, the
+// prediction), with the generator law and with the measured generator, and through a redesign.
+TEST(ControllerCycle, AllocatesNothingWithPreview) {
+  const std::vector<std::vector<std::string>> cases = {
+      {"can.generator_mode=commanded"},
+      {"can.generator_mode=measured"},
+      {"compensation.design=tracking", "identification.excitation=prbs",
+       "identification.amplitude_nm=2", "identification.start_s=2", "identification.duration_s=20",
+       "plant.inertia_kgm2=0.8", "plant.delay.k0=3", "plant.delay.lambda=0.7"}};
+  for (const auto& extra : cases) {
+    SCOPED_TRACE(extra.front());
+    std::vector<std::string> sets = {"duration_s=60", "bench.start=at_speed",
+                                     "compensation.preview=wind"};
+    sets.insert(sets.end(), extra.begin(), extra.end());
+    Pair p(config::load_scenario(kTable1, sets));
+    ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
+    control::ControlRecord rec;
+    p.cycle_k(0, rec);  // warm
+    test::AllocationGuard guard;
+    for (std::size_t k = 1; k < 1500; ++k) p.cycle_k(k, rec);
+    EXPECT_EQ(guard.count(), 0u);
+    EXPECT_FALSE(p.core.faulted());
+    EXPECT_GT(rec.speed_radps, 10.0);
+    if (extra.size() > 1) {
+      EXPECT_GE(p.core.tuning().stats().redesigns, 1u);
+    }
+  }
+}
+
 TEST(ControllerCycle, ReproducesTheOfflineBenchExactly) {
-  for (const char* strategy : {"suppressor", "corrector"}) {
-    const config::Scenario s =
-        config::load_scenario(kTable1, {"duration_s=60", "bench.start=at_speed",
-                                        std::string("compensation.strategy=") + strategy});
+  for (const char* strategy : {"suppressor", "corrector", "suppressor-preview"}) {
+    const bool preview = std::string(strategy) == "suppressor-preview";
+    const config::Scenario s = config::load_scenario(
+        kTable1, {"duration_s=60", "bench.start=at_speed",
+                  std::string("compensation.strategy=") + (preview ? "suppressor" : strategy),
+                  std::string("compensation.preview=") + (preview ? "wind" : "none")});
     const sim::RunResult offline = sim::run_offline(s);
     Pair p(s);
     control::ControlRecord rec;

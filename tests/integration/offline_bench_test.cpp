@@ -450,5 +450,85 @@ TEST(RecordedRun, ParseControlRecordNamesTheBadColumn) {
   EXPECT_EQ(ok->flags, 4);
 }
 
+// compensation.preview: wind on the Table 1 bench (CANopen, from rest), Kaimal class A at 8 m/s,
+// 300 s (issue 24's acceptance): the suppressor follows the undelayed turbine, so its raw
+// deviations fall below the bounds, from above 0.4 without preview; the run says it is held
+// against the raw reference.
+TEST(OfflineBench, PreviewFollowsTheUndelayedTurbine) {
+  struct Case {
+    double multiple, max_acc_rel, max_speed_radps;
+  };
+  for (const Case c : {Case{10.0, 0.04, 0.05}, Case{2.5, 0.06, 1e9}}) {
+    SCOPED_TRACE(c.multiple);
+    auto run = [&](const char* preview) {
+      return run_offline(config::load_scenario(
+          kTable1, {"compensation.multiple=" + std::to_string(c.multiple), "duration_s=300",
+                    std::string("compensation.preview=") + preview}));
+    };
+    const RunResult none = run("none"), wind = run("wind");
+    ASSERT_TRUE(none.metrics.stable());
+    ASSERT_TRUE(wind.metrics.stable());
+    EXPECT_EQ(none.metrics.reference, "aligned");
+    EXPECT_EQ(wind.metrics.reference, "raw");
+    EXPECT_EQ(wind.metrics.preview, "wind");
+    EXPECT_GT(*dev(none).acc_dev_rms_rel_raw, 0.4);
+    EXPECT_LE(*dev(wind).acc_dev_rms_rel_raw, c.max_acc_rel);
+    EXPECT_LE(dev(wind).speed_dev_rms_radps_raw, c.max_speed_radps);
+    EXPECT_LT(dev(wind).speed_dev_rms_radps_raw, 0.1 * dev(none).speed_dev_rms_radps_raw);
+    // What preview gives up: the delayed turbine is no longer the one followed.
+    EXPECT_GT(*dev(wind).acc_dev_rms_rel, *dev(wind).acc_dev_rms_rel_raw);
+    // The generator's own controller (measured): its torque held over the delay costs accuracy,
+    // and still far better than no preview.
+    const RunResult measured = run_offline(config::load_scenario(
+        kTable1, {"compensation.multiple=" + std::to_string(c.multiple), "duration_s=300",
+                  "compensation.preview=wind", "can.generator_mode=measured"}));
+    ASSERT_TRUE(measured.metrics.stable());
+    EXPECT_LT(*dev(measured).acc_dev_rms_rel_raw, 0.25 * *dev(none).acc_dev_rms_rel_raw);
+  }
+}
+
+// With the plant off the design (k0 off by one, J_s off by 10 %) preview does no worse than no
+// preview on either raw deviation.
+TEST(OfflineBench, PreviewNoWorseUnderPlantMismatch) {
+  for (const char* multiple : {"2.5", "10"}) {
+    for (const char* mismatch : {"plant.delay.k0=3", "plant.delay.k0=5", "plant.inertia_kgm2=0.648",
+                                 "plant.inertia_kgm2=0.792"}) {
+      SCOPED_TRACE(std::string(multiple) + " " + mismatch);
+      auto run = [&](const char* preview) {
+        return run_offline(config::load_scenario(
+            kTable1, {std::string("compensation.multiple=") + multiple, "duration_s=300", mismatch,
+                      std::string("compensation.preview=") + preview}));
+      };
+      const RunResult none = run("none"), wind = run("wind");
+      ASSERT_TRUE(none.metrics.stable());
+      ASSERT_TRUE(wind.metrics.stable());
+      EXPECT_LE(*dev(wind).acc_dev_rms_rel_raw, *dev(none).acc_dev_rms_rel_raw);
+      EXPECT_LE(dev(wind).speed_dev_rms_radps_raw, dev(none).speed_dev_rms_radps_raw);
+    }
+  }
+}
+
+// The self-tuning redesigns the loop on a mismatched plant (3, 0.7, 0.8 against the design's
+// 4, 0.5, 0.72); the preview then predicts with the design in effect, and the raw deviation
+// falls to that of a matched plant's bound, from several times it with the configured design.
+TEST(OfflineBench, PreviewPredictsWithTheRedesignedLoop) {
+  auto run = [&](const char* design) {
+    return run_offline(config::load_scenario(
+        kTable1, {"duration_s=300", "compensation.preview=wind",
+                  std::string("compensation.design=") + design, "identification.excitation=prbs",
+                  "identification.amplitude_nm=2", "identification.start_s=2",
+                  "identification.duration_s=20", "plant.inertia_kgm2=0.8", "plant.delay.k0=3",
+                  "plant.delay.lambda=0.7"}));
+  };
+  const RunResult configured = run("configured"), tracking = run("tracking");
+  ASSERT_TRUE(configured.metrics.stable());
+  ASSERT_TRUE(tracking.metrics.stable());
+  ASSERT_TRUE(tracking.metrics.tuning);
+  EXPECT_GE(tracking.metrics.tuning->redesigns, 1u);
+  EXPECT_EQ(tracking.metrics.tuning->used.k0, 3);
+  EXPECT_LE(*dev(tracking).acc_dev_rms_rel_raw, 0.04);
+  EXPECT_GT(*dev(configured).acc_dev_rms_rel_raw, 2.0 * *dev(tracking).acc_dev_rms_rel_raw);
+}
+
 }  // namespace
 }  // namespace wtsim::sim

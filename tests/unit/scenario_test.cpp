@@ -493,5 +493,34 @@ TEST(Scenario, WindFileMustCoverTheRun) {
   EXPECT_THAT(error_of(scn), HasSubstr("ends at t = 5"));
 }
 
+// compensation.preview: none by default, wind read; refused, naming the key, where the wind is
+// not read ahead (torque_sine) or the turbine's own pitch loop would have to be predicted.
+TEST(Scenario, PreviewIsReadAndRefusedWhereItCannotPredict) {
+  EXPECT_EQ(load_scenario(kTable1).controller.preview, control::ControllerConfig::Preview::kNone);
+  EXPECT_EQ(load_scenario(kTable1, {"compensation.preview=wind"}).controller.preview,
+            control::ControllerConfig::Preview::kWind);
+  EXPECT_THAT(error_of(kTable1, {"compensation.preview=model"}),
+              HasSubstr("key 'compensation.preview': found 'model', expected one of none, wind"));
+  EXPECT_THAT(error_of(kTable1, {"compensation.preview=wind", "input.type=torque_sine"}),
+              HasSubstr("key 'compensation.preview': found 'wind', expected none with input.type "
+                        "torque_sine"));
+  EXPECT_THAT(
+      error_of(test::kSource + "/config/scenarios/nrel-5mw.yaml", {"compensation.preview=wind"}),
+      HasSubstr("key 'compensation.preview': found 'wind', expected none with a turbine "
+                "that has its own controller"));
+  // Every wind this program builds is known ahead (each built for the whole run).
+  for (const char* type : {"constant", "step", "ramp", "sine", "kaimal"}) {
+    SCOPED_TRACE(type);
+    EXPECT_EQ(error_of(kTable1, {"compensation.preview=wind", std::string("wind.type=") + type,
+                                 "wind.step_time_s=5", "wind.step_to_mps=9", "wind.ramp_start_s=5",
+                                 "wind.ramp_end_s=9", "wind.ramp_to_mps=9",
+                                 "wind.sine_amplitude_mps=1", "wind.sine_frequency_hz=0.1"}),
+              "(no error)");
+  }
+  for (auto kind : {model::WindConfig::Kind::kOpenFast, model::WindConfig::Kind::kCsv}) {
+    EXPECT_TRUE(model::known_ahead(kind));
+  }
+}
+
 }  // namespace
 }  // namespace wtsim::config

@@ -26,6 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 WINDOW_S = (100.0, 160.0)  # the stretch of the turbulent runs shown in time plots
+ZOOM_S = (120.0, 124.0)  # and close up, where runs differ in their preview
 
 
 TEXT_COLUMNS = {"fault"}  # the latched fault's name; every other column is a number
@@ -39,8 +40,8 @@ def read_telemetry(path):
     return {k: [r[k] if k in TEXT_COLUMNS else float(r[k]) for r in rows] for k in rows[0].keys()}
 
 
-def window(t, *series):
-    lo, hi = WINDOW_S
+def window(t, *series, span=WINDOW_S):
+    lo, hi = span
     if not t or t[-1] < hi:
         lo, hi = (t[0] if t else 0.0), (t[-1] if t else 0.0)
     idx = [i for i, x in enumerate(t) if lo <= x <= hi]
@@ -55,6 +56,11 @@ def save(fig, out, name, rect=(0, 0, 1, 1)):
     plt.close(fig)
 
 
+def run_label(r):
+    preview = r["metrics"].get("preview", "none")
+    return r["strategy"] + ("" if preview == "none" else f", preview {preview}")
+
+
 def plot_wind_group(group, runs, root, out):
     by_m = {}
     for r in runs:
@@ -64,7 +70,9 @@ def plot_wind_group(group, runs, root, out):
         rs = [r for r in rs if r["metrics"]["stable"]]
         if not rs:
             continue
-        tel = {r["strategy"]: read_telemetry(os.path.join(root, r["telemetry"])) for r in rs}
+        # A run's label: its strategy, and its preview when it reads the wind ahead (the
+        # preview group's runs differ in it alone).
+        tel = {run_label(r): read_telemetry(os.path.join(root, r["telemetry"])) for r in rs}
         any_t = next(iter(tel.values()))
         first = first or any_t
         for what, col, ref, unit in (
@@ -83,6 +91,21 @@ def plot_wind_group(group, runs, root, out):
             ax.grid(alpha=0.3)
             ax.legend(loc="upper right", fontsize=8)
             save(fig, out, f"{group}_{what}_M{m:g}.png")
+        # With preview, a few seconds close up: the 180 ms by which the bench without preview
+        # trails the real turbine, and the bench with preview on it.
+        if any(r["metrics"].get("preview", "none") != "none" for r in rs):
+            fig, ax = plt.subplots(figsize=(9, 3.6))
+            t, r_ = window(any_t["time_s"], any_t["ref_accel_radps2"], span=ZOOM_S)
+            ax.plot(t, r_, color="black", lw=1.6, label="real turbine (undelayed)")
+            for s, d in sorted(tel.items()):
+                t, y = window(d["time_s"], d["accel_radps2"], span=ZOOM_S)
+                ax.plot(t, y, lw=1.0, marker=".", ms=3, label=f"bench, {s}")
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel("acceleration (rad/s²)")
+            ax.set_title(f"{group}: acceleration at M = {m:g}, close up")
+            ax.grid(alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+            save(fig, out, f"{group}_acceleration_zoom_M{m:g}.png")
     if first:
         fig, ax = plt.subplots(figsize=(9, 3.0))
         ax.plot(first["time_s"], first["wind_mps"], lw=0.8)

@@ -25,6 +25,16 @@ groups:
       bench.start: at_speed
     matrix:
       bench.bus: [canopen, ideal]
+  - name: preview
+    description: the suppressor without and with compensation.preview wind (the wind read over
+      the command delay, the bench speed predicted there), against the undelayed turbine (raw)
+    set:
+      duration_s: 300
+      compensation.strategy: suppressor
+      bench.start: at_speed
+    matrix:
+      compensation.multiple: [2.5, 10]
+      compensation.preview: [none, wind]
   - name: conventional
     set:
       duration_s: 60

@@ -11,6 +11,9 @@
 //   u_k is the strategy's, plus the identification's excitation in its window (excitation.hpp),
 //   and, after a redesign (self_tuning.hpp), the bumpless transfer's decaying offset
 //
+// With compensation.preview: wind, Delta T is the one over the interval in which u_k will act,
+// [t_k + tau, t_k + tau + T], at the bench speed predicted there (preview()): the bench then
+// follows the undelayed turbine instead of the delayed one.
 // With the linear test input (torque_sine) Delta T = offset + A sin(2 pi f t) and no turbine.
 // Real-time safe after construction.
 

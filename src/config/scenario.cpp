@@ -192,7 +192,9 @@ model::TurbineParams read_turbine(const MapReader& t) {
   return p;
 }
 
-model::WindConfig read_wind(const MapReader& w, double duration_s) {
+// lookahead_s: how far past the run's end the controller reads the wind (compensation.preview:
+// wind), which a file must cover too.
+model::WindConfig read_wind(const MapReader& w, double duration_s, double lookahead_s) {
   using K = model::WindConfig::Kind;
   model::WindConfig c;
   const std::string type = w.choice(
@@ -237,9 +239,15 @@ model::WindConfig read_wind(const MapReader& w, double duration_s) {
   if (from_file) {
     c.file = w.path_value("file");
     try {
-      model::Wind::build(c, duration_s);
+      model::Wind::build(c, duration_s + lookahead_s);
     } catch (const std::runtime_error& e) {
-      w.fail("file", std::string("a wind file covering the run (") + e.what() + ")");
+      w.fail("file",
+             std::string("a wind file covering the run") +
+                 (lookahead_s > 0.0 ? " and the " + std::to_string(lookahead_s) +
+                                          " s past its end that compensation.preview: wind reads "
+                                          "ahead (or a duration_s that much shorter)"
+                                    : std::string()) +
+                 " (" + e.what() + ")");
     }
   } else {
     w.string("file", "");
@@ -391,7 +399,16 @@ Scenario read_scenario(const YAML::Node& root, const std::string& path,
   }
 
   if (auto w = doc.optional_map("wind")) {
-    s.wind = read_wind(*w, s.duration_s);
+    // The preview reads the wind up to (k0 + lambda0 + 1) T ahead, k0 the largest a redesign
+    // may take.
+    double lookahead_s = 0.0;
+    if (cc.preview == control::ControllerConfig::Preview::kWind) {
+      const int k0 = tu.mode == control::DesignMode::kConfigured
+                         ? d.delay_cycles
+                         : std::max(d.delay_cycles, tu.k0_max);
+      lookahead_s = (k0 + 2) * d.period_s;
+    }
+    s.wind = read_wind(*w, s.duration_s, lookahead_s);
   } else if (!sine) {
     doc.fail("wind", "a mapping (required with input.type wind)");
   }

@@ -491,6 +491,19 @@ TEST(Scenario, WindFileMustCoverTheRun) {
                               "/../turbines/small-52kw.yaml\nwind: {type: csv, file: w.csv}\n");
   EXPECT_THAT(error_of(scn), HasSubstr("key 'wind.file'"));
   EXPECT_THAT(error_of(scn), HasSubstr("ends at t = 5"));
+  // A file that covers the run but not the preview's look-ahead past its end: not known ahead.
+  // The table's (k0, lambda0) = (4, 0.5) at 40 ms reads up to (4 + 2) 40 ms = 0.24 s ahead.
+  EXPECT_EQ(error_of(scn, {"duration_s=4.7", "compensation.preview=wind"}), "(no error)");
+  EXPECT_THAT(error_of(scn, {"duration_s=4.8", "compensation.preview=wind"}),
+              HasSubstr("key 'wind.file'"));
+  // k0 = 2: (2 + 2) 40 ms = 0.16 s.
+  EXPECT_EQ(error_of(scn, {"duration_s=4.8", "compensation.preview=wind", "bench.delay.k0=2"}),
+            "(no error)");
+  EXPECT_EQ(error_of(scn, {"duration_s=5"}), "(no error)");
+  EXPECT_THAT(error_of(scn, {"duration_s=5", "compensation.preview=wind"}),
+              HasSubstr("key 'wind.file'"));
+  EXPECT_THAT(error_of(scn, {"duration_s=5", "compensation.preview=wind"}),
+              HasSubstr("that compensation.preview: wind reads ahead"));
 }
 
 // compensation.preview: none by default, wind read; refused, naming the key, where the wind is

@@ -528,6 +528,22 @@ TEST(OfflineBench, PreviewPredictsWithTheRedesignedLoop) {
   EXPECT_EQ(tracking.metrics.tuning->used.k0, 3);
   EXPECT_LE(*dev(tracking).acc_dev_rms_rel_raw, 0.04);
   EXPECT_GT(*dev(configured).acc_dev_rms_rel_raw, 2.0 * *dev(tracking).acc_dev_rms_rel_raw);
+  // No bump in the previewed Delta T where the prediction switches to the new design (its
+  // horizon one cycle shorter): the step into the cycle after the redesign is no larger than
+  // the run's 99th percentile step.
+  const auto& rec = tracking.telemetry.records;
+  std::vector<double> steps;
+  std::size_t switched = 0;
+  for (std::size_t k = 1; k < rec.size(); ++k) {
+    steps.push_back(std::abs(rec[k].delta_torque_nm - rec[k - 1].delta_torque_nm));
+    if ((rec[k].flags & control::kRecordRedesigned) != 0 && switched == 0) switched = k;
+  }
+  ASSERT_GT(switched, 0u);
+  ASSERT_LT(switched + 1, rec.size());
+  const double at_switch =
+      std::abs(rec[switched + 1].delta_torque_nm - rec[switched].delta_torque_nm);
+  std::sort(steps.begin(), steps.end());
+  EXPECT_LE(at_switch, steps[steps.size() * 99 / 100]);
 }
 
 }  // namespace

@@ -200,6 +200,11 @@ add_test(NAME e2e_turbine_region3_vm
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_turbine_vm.sh ${CMAKE_BINARY_DIR}
                  $<TARGET_FILE:wtsim_discon_test>)
 set_tests_properties(e2e_turbine_region3_vm PROPERTIES LABELS e2e TIMEOUT 900 COST 60)
+# compensation.preview on the real pair: a recorded wind file replayed at M = 10 with and without
+# preview by a real-time campaign, beside the same runs offline (check_preview.py).
+add_test(NAME e2e_preview_vm
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/run_preview_vm.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e_preview_vm PROPERTIES LABELS e2e TIMEOUT 1200 COST 150)
 # A YAML campaign on the real pair (wtsim campaign --realtime --emulator): three runs of 20 s,
 # stopped in the second and resumed without redoing the first, one tripping as expected, the
 # report's real-time table and prediction error; then config/campaigns/bench-acceptance.yaml

@@ -78,6 +78,13 @@ struct Pair {
     now = epoch + static_cast<std::int64_t>(k) * period_ns;
     cycle(static_cast<double>(k) * scenario.controller.design.period_s, rec);
   }
+  // Cycle 0 to warm, then the allocations of cycles 1 .. n - 1 (rec: the last one's record).
+  std::size_t allocations_in(std::size_t n, control::ControlRecord& rec) {
+    cycle_k(0, rec);
+    test::AllocationGuard guard;
+    for (std::size_t k = 1; k < n; ++k) cycle_k(k, rec);
+    return guard.count();
+  }
   config::Scenario scenario;
   model::Turbine turbine;
   model::Wind wind;
@@ -98,10 +105,7 @@ TEST(ControllerCycle, AllocatesNothing) {
   Pair p(config::load_scenario(kTable1, {"duration_s=60", "bench.start=at_speed"}));
   ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
   control::ControlRecord rec;
-  p.cycle_k(0, rec);  // warm
-  test::AllocationGuard guard;
-  for (std::size_t k = 1; k < 1500; ++k) p.cycle_k(k, rec);
-  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_EQ(p.allocations_in(1500, rec), 0u);
   EXPECT_EQ(p.node.stats().feedback_missing, 0u);
   EXPECT_EQ(p.node.stats().cycles, 1500u);
   EXPECT_GT(rec.speed_radps, 10.0);
@@ -115,10 +119,7 @@ TEST(ControllerCycle, AllocatesNothingWithTheTurbinesController) {
   ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
   ASSERT_NE(p.core.turbine_control(), nullptr);
   control::ControlRecord rec;
-  p.cycle_k(0, rec);  // warm
-  test::AllocationGuard guard;
-  for (std::size_t k = 1; k < 1500; ++k) p.cycle_k(k, rec);
-  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_EQ(p.allocations_in(1500, rec), 0u);
   EXPECT_FALSE(p.core.faulted());
   EXPECT_GT(rec.pitch_deg, 5.0);  // 18 m/s: the pitch at work
 }
@@ -178,10 +179,7 @@ TEST(ControllerCycle, AllocatesNothingWithPreview) {
     Pair p(config::load_scenario(kTable1, sets));
     ASSERT_TRUE(p.master.ready()) << canopen::describe(p.master.error());
     control::ControlRecord rec;
-    p.cycle_k(0, rec);  // warm
-    test::AllocationGuard guard;
-    for (std::size_t k = 1; k < 1500; ++k) p.cycle_k(k, rec);
-    EXPECT_EQ(guard.count(), 0u);
+    EXPECT_EQ(p.allocations_in(1500, rec), 0u);
     EXPECT_FALSE(p.core.faulted());
     EXPECT_GT(rec.speed_radps, 10.0);
     if (extra.size() > 1) {

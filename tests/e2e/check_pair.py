@@ -171,11 +171,33 @@ def main():
         before = [c[prefix + "_target_torque"] for c in cmds[:k0]]
         expect(all(v == 0 for v in before),
                f"normal: node {node} got no torque before Operation enabled ({len(before)} cycles)")
-    fb = frames_of(frames, 0x181)
-    # A cycle whose feedback came too late holds the last speed instead.
-    fb_bad = sum(1 for i, r in enumerate(rows) if r["feedback_ok"] == "1"
-                 and abs(fb[k0 + i]["drive_velocity_actual"] * RPM - float(r["speed_radps"])) > 1e-9)
-    expect(fb_bad == 0, f"normal: node 1's TPDO1 velocity equals the telemetry speed ({fb_bad} differ)")
+    # The speed of each cycle against the bus, in the bus's order: the node 1 TPDO1s that came
+    # between the cycle's SYNC and its RPDO1 to node 1 are what the master had, and it takes the
+    # last one it read. A cycle whose feedback came too late holds the last speed instead
+    # (feedback_ok 0). A synchronous TPDO1 does not say which SYNC it answers: a drive late by
+    # more than a cycle (a VM stalled on a loaded host) sends its answer to the previous SYNC
+    # after the next one, and the master may read it before the current answer comes.
+    # windows[j]: the speeds of node 1's TPDO1s after the last SYNC before node 1's j-th RPDO1
+    # and after the RPDO1 before it (aligned with cmds above).
+    windows, current = [], []
+    for _, f, d in frames:
+        if f == 0x080:
+            current = []
+        elif f == 0x181:
+            current.append(canopen_dbc.decode(DBC, f, d)["drive_velocity_actual"] * RPM)
+        elif f == 0x201:
+            windows.append(current)
+            current = []
+    fb_bad = fb_late = 0
+    for i, r in enumerate(rows):
+        if r["feedback_ok"] != "1":
+            continue
+        got = windows[k0 + i] if k0 + i < len(windows) else []
+        fb_late += len(got) > 1
+        fb_bad += not any(abs(v - float(r["speed_radps"])) <= 1e-9 for v in got)
+    expect(fb_bad == 0, f"normal: node 1's TPDO1 velocity equals the telemetry speed: one of the "
+           f"cycle's own TPDO1s, between its SYNC and its RPDO1 ({fb_bad} differ; {fb_late} cycles "
+           f"with two, one of them a late answer to the SYNC before)")
 
     # The cycle's bus load, counted from candump over the ready cycles.
     syncs = [t for t, f, _ in frames if f == 0x080]

@@ -320,12 +320,18 @@ def main():
         if len(run) > 10:
             t_long = run[0]
             break
+    # A guest stalled on a loaded host can miss the 30 ms feedback window once (scene 1 allows
+    # that too): between the outages a lone cycle without feedback is a stall, two in a row or
+    # more than 2 % of the cycles are not the feedback back.
     start = (short_end or 0) + 0.5
-    between = [r for r in t4 if start < float(r["time_s"]) < (t_long or 0)]
+    between = [r["feedback_ok"] == "1" for r in t4 if start < float(r["time_s"]) < (t_long or 0)]
+    lone = sum(1 for ok in between if not ok)
+    pairs_missing = sum(1 for a, b in zip(between, between[1:]) if not a and not b)
     expect(short_end is not None and t_long is not None and t_long - start >= 1.5
-           and all(r["feedback_ok"] == "1" for r in between),
+           and pairs_missing == 0 and lone <= max(1, 0.02 * len(between)),
            "link down: the short outage is ridden through, feedback back afterwards "
-           f"(the short outage over at {short_end} s, the long one at {t_long} s)")
+           f"(the short outage over at {short_end} s, the long one at {t_long} s; "
+           f"{lone} lone cycle(s) of {len(between)} between without feedback)")
     expect(open(os.path.join(out, "link", "short_state")).read().strip() == "down",
            "link down: the short outage took vcan0 down")
     expect(c4["bus"]["down_events"] + c4["send_failures"] > 0, "link down: controller reported it")

@@ -39,15 +39,16 @@ def rc(path):
         return int(f.read().strip())
 
 
+def decoded(f, d):
+    """The frame's signals by the DBC ({} when it does not decode: that is a failed expectation)."""
+    v = canopen_dbc.decode(DBC, f, d)
+    expect_quiet(v is not None, f"frame {f:03X}#{d.hex()} decodes with the DBC")
+    return v or {}
+
+
 def frames_of(frames, fid):
     """The decoded signals of every frame with identifier fid, in order (by the DBC)."""
-    out = []
-    for _, f, d in frames:
-        if f == fid:
-            v = canopen_dbc.decode(DBC, f, d)
-            expect_quiet(v is not None, f"frame {f:03X}#{d.hex()} decodes with the DBC")
-            out.append(v)
-    return out
+    return [decoded(f, d) for _, f, d in frames if f == fid]
 
 
 def expect_quiet(cond, what):
@@ -171,20 +172,18 @@ def main():
         before = [c[prefix + "_target_torque"] for c in cmds[:k0]]
         expect(all(v == 0 for v in before),
                f"normal: node {node} got no torque before Operation enabled ({len(before)} cycles)")
-    # The speed of each cycle against the bus, in the bus's order: the node 1 TPDO1s that came
-    # between the cycle's SYNC and its RPDO1 to node 1 are what the master had, and it takes the
-    # last one it read. A cycle whose feedback came too late holds the last speed instead
+    # The speed of each cycle against the bus, in the bus's order. windows[j] (aligned with cmds
+    # above): the speeds of node 1's TPDO1s after the last SYNC before node 1's j-th RPDO1, what
+    # the master had for that cycle. A cycle whose feedback came too late holds the last speed
     # (feedback_ok 0). A synchronous TPDO1 does not say which SYNC it answers: a drive late by
-    # more than a cycle (a VM stalled on a loaded host) sends its answer to the previous SYNC
-    # after the next one, and the master may read it before the current answer comes.
-    # windows[j]: the speeds of node 1's TPDO1s after the last SYNC before node 1's j-th RPDO1
-    # and after the RPDO1 before it (aligned with cmds above).
+    # more than a cycle (a guest stalled on a loaded host) answers the previous SYNC after the
+    # next one, and the master may read that before the cycle's own answer comes.
     windows, current = [], []
     for _, f, d in frames:
         if f == 0x080:
             current = []
         elif f == 0x181:
-            current.append(canopen_dbc.decode(DBC, f, d)["drive_velocity_actual"] * RPM)
+            current.append(decoded(f, d).get("drive_velocity_actual", math.nan) * RPM)
         elif f == 0x201:
             windows.append(current)
             current = []
@@ -325,13 +324,13 @@ def main():
     # more than 2 % of the cycles are not the feedback back.
     start = (short_end or 0) + 0.5
     between = [r["feedback_ok"] == "1" for r in t4 if start < float(r["time_s"]) < (t_long or 0)]
-    lone = sum(1 for ok in between if not ok)
-    pairs_missing = sum(1 for a, b in zip(between, between[1:]) if not a and not b)
+    missing = between.count(False)
+    in_a_row = any(not a and not b for a, b in zip(between, between[1:]))
     expect(short_end is not None and t_long is not None and t_long - start >= 1.5
-           and pairs_missing == 0 and lone <= max(1, 0.02 * len(between)),
+           and not in_a_row and missing <= max(1, 0.02 * len(between)),
            "link down: the short outage is ridden through, feedback back afterwards "
            f"(the short outage over at {short_end} s, the long one at {t_long} s; "
-           f"{lone} lone cycle(s) of {len(between)} between without feedback)")
+           f"{missing} lone cycle(s) of {len(between)} between without feedback)")
     expect(open(os.path.join(out, "link", "short_state")).read().strip() == "down",
            "link down: the short outage took vcan0 down")
     expect(c4["bus"]["down_events"] + c4["send_failures"] > 0, "link down: controller reported it")

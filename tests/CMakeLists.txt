@@ -14,6 +14,28 @@ function(wtsim_test_code target)
   set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 endfunction()
 
+# The GoogleTest programs' tests for ctest: one ctest test for each GoogleTest test in the plain
+# trees (gtest_discover_tests); in a sanitizer tree, one for each suite, "SUITE.*"
+# (tests/gtest_suites.cmake says why).
+function(wtsim_gtest_tests target label)
+  if(NOT WTSIM_SANITIZE)
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
+    return()
+  endif()
+  set(ctest_file ${CMAKE_CURRENT_BINARY_DIR}/${target}_suites.cmake)
+  add_custom_command(TARGET ${target} POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -D TEST_EXECUTABLE=$<TARGET_FILE:${target}> -D CTEST_FILE=${ctest_file}
+            -D LABEL=${label} -D WORKING_DIR=${CMAKE_CURRENT_BINARY_DIR}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/gtest_suites.cmake
+    BYPRODUCTS ${ctest_file} VERBATIM)
+  # Read by ctest; until the program is built, a test that says so fails.
+  set(include_file ${CMAKE_CURRENT_BINARY_DIR}/${target}_suites_include.cmake)
+  file(WRITE ${include_file}
+    "if(EXISTS [==[${ctest_file}]==])\n  include([==[${ctest_file}]==])\nelse()\n"
+    "  add_test(${target}_NOT_BUILT ${target}_NOT_BUILT)\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${include_file})
+endfunction()
+
 add_library(wtsim_test_support STATIC support/alloc_counter.cpp)
 target_include_directories(wtsim_test_support PUBLIC support)
 wtsim_test_code(wtsim_test_support)
@@ -87,7 +109,7 @@ if(TARGET wtsim_web)
   target_sources(wtsim_unit_tests PRIVATE unit/web_live_test.cpp)
   target_link_libraries(wtsim_unit_tests PRIVATE wtsim_web)
 endif()
-gtest_discover_tests(wtsim_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+wtsim_gtest_tests(wtsim_unit_tests unit)
 
 # The emulated drive's EDS as the device itself writes it (canopen::DriveDevice::write_eds): how
 # config/can/wtsim-drive.eds, the published and reviewed EDS, is regenerated (by hand; the build
@@ -127,7 +149,7 @@ if(TARGET wtsim_web)
   target_compile_definitions(wtsim_integration_tests PRIVATE
                              WTSIM_DYGRAPHS_DIR="${WTSIM_DYGRAPHS_DIR}")
 endif()
-gtest_discover_tests(wtsim_integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
+wtsim_gtest_tests(wtsim_integration_tests integration)
 
 # clang-format applied to every C++ source: fails when a file is not formatted.
 find_program(CLANG_FORMAT clang-format REQUIRED)

@@ -151,14 +151,23 @@ if(TARGET wtsim_web)
 endif()
 wtsim_gtest_tests(wtsim_integration_tests integration)
 
+# The tests that run nothing this tree builds (no program, library or generated file of it) are
+# defined in the plain trees only: a sanitizer tree would run the same command on the same files
+# a second time.
+if(NOT WTSIM_SANITIZE)
+  set(WTSIM_PLAIN_TREE ON)
+endif()
+
 # clang-format applied to every C++ source: fails when a file is not formatted.
 find_program(CLANG_FORMAT clang-format REQUIRED)
 file(GLOB_RECURSE WTSIM_FORMATTED_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/include/*.hpp ${PROJECT_SOURCE_DIR}/src/*.cpp
   ${PROJECT_SOURCE_DIR}/src/*.hpp ${PROJECT_SOURCE_DIR}/tests/*.cpp
   ${PROJECT_SOURCE_DIR}/tests/*.hpp ${PROJECT_SOURCE_DIR}/benchmarks/*.cpp)
-add_test(NAME clang_format_applied
-         COMMAND ${CLANG_FORMAT} --dry-run --Werror ${WTSIM_FORMATTED_SOURCES})
+if(WTSIM_PLAIN_TREE)
+  add_test(NAME clang_format_applied
+           COMMAND ${CLANG_FORMAT} --dry-run --Werror ${WTSIM_FORMATTED_SOURCES})
+endif()
 
 # clang-tidy with the committed .clang-tidy, clean on every source (the plain builds only: the
 # sanitizer and fuzz flags are not what the checks should judge).
@@ -166,7 +175,8 @@ if(NOT WTSIM_SANITIZE AND NOT WTSIM_FUZZ)
   add_test(NAME clang_tidy_clean
            COMMAND ${PROJECT_SOURCE_DIR}/tools/run-clang-tidy ${CMAKE_BINARY_DIR})
   # The longest of the tests outside the VMs: started first.
-  set_tests_properties(clang_tidy_clean PROPERTIES LABELS lint TIMEOUT 1800 COST 1000)
+  set_tests_properties(clang_tidy_clean PROPERTIES LABELS lint TIMEOUT 1800 COST 1000
+                       RESOURCE_LOCK build_tree)
 endif()
 
 # NREL's ROSCO (a DISCON library we did not write) built from ../shared/third_party/rosco/ with
@@ -245,7 +255,10 @@ add_test(NAME e2e_live_page_vm
 set_tests_properties(e2e_live_page_vm PROPERTIES LABELS e2e TIMEOUT 1200 PROCESSORS 2 COST 300)
 # The headless chromium driver's own test, and wtsim view's pages in it (screenshots kept in
 # tests/artefacts of the build tree).
-add_test(NAME web_browser_driver COMMAND ${PROJECT_SOURCE_DIR}/tests/web/browser_selftest.py)
+if(WTSIM_PLAIN_TREE)
+  add_test(NAME web_browser_driver COMMAND ${PROJECT_SOURCE_DIR}/tests/web/browser_selftest.py)
+  set_tests_properties(web_browser_driver PROPERTIES LABELS web TIMEOUT 300)
+endif()
 add_test(NAME web_view_pages_in_chromium
          COMMAND ${PROJECT_SOURCE_DIR}/tests/web/view_test.py $<TARGET_FILE:wtsim> ${PROJECT_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/tests/artefacts)
@@ -254,9 +267,13 @@ add_test(NAME web_view_pages_in_chromium
 add_test(NAME web_live_page_in_chromium
          COMMAND ${PROJECT_SOURCE_DIR}/tests/web/live_page_test.py $<TARGET_FILE:wtsim>
                  ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/tests/artefacts)
-set_tests_properties(web_browser_driver web_view_pages_in_chromium web_live_page_in_chromium
-                     PROPERTIES LABELS web TIMEOUT 300)
-add_test(NAME vcan_setup_says_what_to_do COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
+# Each starts chromium, the longest of the tests beside clang-tidy: started early.
+set_tests_properties(web_view_pages_in_chromium web_live_page_in_chromium
+                     PROPERTIES LABELS web TIMEOUT 300 COST 30)
+if(WTSIM_PLAIN_TREE)
+  add_test(NAME vcan_setup_says_what_to_do
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vcan_setup_test.sh)
+endif()
 add_test(NAME vm_run_reports_status_and_times_out
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/vm_run_test.sh ${CMAKE_BINARY_DIR}/src)
 set_tests_properties(vm_run_reports_status_and_times_out PROPERTIES LABELS e2e COST 40
@@ -284,7 +301,9 @@ set_tests_properties(sd_notify_ready_watchdog_stall PROPERTIES TIMEOUT 900)
 # tests/e2e/canopen_dbc.py with config/can/wtsim.dbc and config/can/wtsim-drive.eds: every frame
 # explained, the SDO objects named by the EDS, the CiA 402 walk and the torque in order. The
 # reader itself is tested on hand-written CiA 301 frames (canopen_dbc_reader).
-add_test(NAME canopen_dbc_reader COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/canopen_dbc_test.py)
+if(WTSIM_PLAIN_TREE)
+  add_test(NAME canopen_dbc_reader COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/canopen_dbc_test.py)
+endif()
 add_executable(wtsim_canopen_session_log support/canopen_session_log.cpp)
 target_link_libraries(wtsim_canopen_session_log PRIVATE wtsim_config)
 add_test(NAME canopen_session_log_decodes
@@ -294,8 +313,13 @@ add_test(NAME install_and_debian_package
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/install_test.sh ${CMAKE_BINARY_DIR})
 add_test(NAME install_writes_only_under_prefix
          COMMAND ${PROJECT_SOURCE_DIR}/tests/e2e/install_cwd_test.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(install_and_debian_package install_writes_only_under_prefix PROPERTIES
-                     RUN_SERIAL TRUE)
+# install_writes_only_under_prefix alone: it holds every file of the checkout outside the build
+# trees to be unchanged while it runs (the Python tests' __pycache__ would not be).
+set_tests_properties(install_writes_only_under_prefix PROPERTIES RUN_SERIAL TRUE)
+# The tests that run ninja in this tree (cpack's preinstall, the layering probes) take turns with
+# each other and with clang-tidy, which reads ninja's dependency log; the other tests go on beside
+# them.
+set_tests_properties(install_and_debian_package PROPERTIES RESOURCE_LOCK build_tree COST 25)
 
 # The build enforces the layers (src/CMakeLists.txt): an include against the direction does not
 # compile. The same probe builds against the layer that may use the header.
@@ -305,8 +329,8 @@ add_library(wtsim_layering_right_way OBJECT EXCLUDE_FROM_ALL layering/wrong_way_
 target_link_libraries(wtsim_layering_right_way PRIVATE wtsim_sim)
 add_test(NAME layers_refuse_a_wrong_way_include
          COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target wtsim_layering_wrong_way)
-set_tests_properties(layers_refuse_a_wrong_way_include PROPERTIES RUN_SERIAL TRUE
+set_tests_properties(layers_refuse_a_wrong_way_include PROPERTIES RESOURCE_LOCK build_tree
   PASS_REGULAR_EXPRESSION "wtsim/sim/offline_bench.hpp: No such file or directory")
 add_test(NAME layers_allow_the_right_way
          COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target wtsim_layering_right_way)
-set_tests_properties(layers_allow_the_right_way PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(layers_allow_the_right_way PROPERTIES RESOURCE_LOCK build_tree)

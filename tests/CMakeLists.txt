@@ -151,10 +151,10 @@ if(TARGET wtsim_web)
 endif()
 wtsim_gtest_tests(wtsim_integration_tests integration)
 
-# The tests that run nothing this tree builds (no program, library or generated file of it) are
-# defined in the plain trees only: a sanitizer tree would run the same command on the same files
-# a second time.
-if(NOT WTSIM_SANITIZE)
+# The plain trees: no sanitizer, no fuzzing flags. The tests that run nothing this tree builds
+# (no program, library or generated file of it) are defined in them only: a sanitizer tree would
+# run the same command on the same files a second time.
+if(NOT WTSIM_SANITIZE AND NOT WTSIM_FUZZ)
   set(WTSIM_PLAIN_TREE ON)
 endif()
 
@@ -169,9 +169,9 @@ if(WTSIM_PLAIN_TREE)
            COMMAND ${CLANG_FORMAT} --dry-run --Werror ${WTSIM_FORMATTED_SOURCES})
 endif()
 
-# clang-tidy with the committed .clang-tidy, clean on every source (the plain builds only: the
+# clang-tidy with the committed .clang-tidy, clean on every source (the plain trees only: the
 # sanitizer and fuzz flags are not what the checks should judge).
-if(NOT WTSIM_SANITIZE AND NOT WTSIM_FUZZ)
+if(WTSIM_PLAIN_TREE)
   add_test(NAME clang_tidy_clean
            COMMAND ${PROJECT_SOURCE_DIR}/tools/run-clang-tidy ${CMAKE_BINARY_DIR})
   # The longest of the tests outside the VMs: started first.
